@@ -1,0 +1,202 @@
+// s3o: the command line of the native library.
+//
+//   s3o PHASE --footage PATH --masks PATH --out DIR [--cache DIR] [--threads N] ...
+//   s3o info PATH
+//
+// Exit codes: 0 success, 2 bad input (one sentence naming the file or setting),
+// 1 internal failure, 130 cancelled (Ctrl-C).
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "s3o/bundle/bundle.h"
+#include "s3o/core/error.h"
+#include "s3o/core/files.h"
+#include "s3o/core/progress.h"
+#include "s3o/pipeline/preprocess.h"
+#include "s3o/pipeline/report.h"
+
+using nlohmann::json;
+
+namespace {
+
+std::shared_ptr<s3o::CancelToken> g_cancel = std::make_shared<s3o::CancelToken>();
+
+extern "C" void on_interrupt(int) {
+  g_cancel->cancel();
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
+
+// A progress bar on a terminal, plain lines otherwise (logs, pipes, CI).
+class Reporter {
+ public:
+  explicit Reporter(bool quiet) : tty_(::isatty(STDERR_FILENO)), quiet_(quiet) {}
+
+  void operator()(const std::string& phase, double fraction, const std::string& message) {
+    if (quiet_) return;
+    const int percent = static_cast<int>(fraction * 100 + 0.5);
+    if (tty_) {
+      const int width = 30, filled = static_cast<int>(fraction * width + 0.5);
+      std::fprintf(stderr, "\r%-11s [%s%s] %3d%% %-40.40s", phase.c_str(),
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),
+                   percent, message.c_str());
+      if (fraction >= 1) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+    } else if (phase != last_phase_ || percent >= last_percent_ + 10 || fraction >= 1) {
+      if (!(phase == last_phase_ && percent == last_percent_))
+        std::fprintf(stderr, "%s %3d%% %s\n", phase.c_str(), percent, message.c_str());
+      last_phase_ = phase;
+      last_percent_ = percent;
+    }
+  }
+  void finish() {
+    if (tty_ && !quiet_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool tty_, quiet_;
+  std::string last_phase_;
+  int last_percent_ = -100;
+};
+
+struct CommonArgs {
+  std::string footage, masks, out, cache, flow = "dis", dis_preset = "medium";
+  int threads = 0, working_size = 480;
+  double fps = 0;
+  bool quiet = false, json_output = false;
+
+  s3o::PreprocessOptions preprocess_options() const {
+    s3o::PreprocessOptions o;
+    o.footage.footage = footage;
+    o.footage.masks = masks;
+    o.footage.working_size = working_size;
+    if (fps > 0) o.footage.fps = fps;
+    o.flow.method = flow;
+    o.flow.dis_preset = dis_preset;
+    o.cache_dir = cache;
+    o.threads = threads;
+    return o;
+  }
+};
+
+void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
+  cmd->add_option("--footage", a.footage, "video file or folder of frames (jpg, png)")->required();
+  cmd->add_option("--masks", a.masks, "folder of mask images (nonzero = subject) or a mask video")
+      ->required();
+  auto* out = cmd->add_option("--out", a.out, out_required ? "bundle folder to write"
+                                                           : "folder for a report (optional)");
+  if (out_required) out->required();
+  cmd->add_option("--cache", a.cache, "cache folder (default ~/.cache/s3o)");
+  cmd->add_option("--threads", a.threads, "worker threads, 0 = all cores")->capture_default_str();
+  cmd->add_option("--working-size", a.working_size,
+                  "long side of the working resolution in pixels, 0 = original")
+      ->capture_default_str();
+  cmd->add_option("--fps", a.fps, "frame rate of a frame folder (a video's own rate is read)");
+  cmd->add_option("--flow", a.flow, "optical flow: dis, farneback, deepflow, pcaflow, tvl1, rlof")
+      ->capture_default_str();
+  cmd->add_option("--dis-preset", a.dis_preset, "DIS preset: ultrafast, fast, medium")
+      ->capture_default_str();
+  cmd->add_flag("--quiet", a.quiet, "no progress output");
+  cmd->add_flag("--json", a.json_output, "print the result as one JSON object");
+}
+
+int run_preprocess(const CommonArgs& a) {
+  Reporter reporter(a.quiet);
+  s3o::Progress progress(std::ref(reporter), g_cancel);
+  const s3o::PreprocessOptions options = a.preprocess_options();
+  s3o::Preprocessed p = s3o::preprocess(options, progress);
+  reporter.finish();
+  json summary = s3o::preprocess_summary(p);
+  if (!a.out.empty()) s3o::write_preprocess_report(a.out, p);
+  if (a.json_output) {
+    std::cout << summary.dump() << std::endl;
+  } else {
+    std::cout << "preprocessed " << p.footage.num_frames() << " frames at "
+              << p.footage.working_size.width << "x" << p.footage.working_size.height << " in "
+              << p.seconds << " s" << (p.from_cache ? " (from the cache)" : "") << "\n"
+              << "cache: " << p.cache_entry << std::endl;
+  }
+  return 0;
+}
+
+int run_info(const std::string& path, bool json_output) {
+  json info;
+  if (s3o::is_regular_file(path + "/reconstruction.json")) {
+    const s3o::Bundle b = s3o::read_bundle(path);
+    s3o::validate_bundle(b);
+    info = {{"kind", "bundle"},
+            {"frames", b.num_frames()},
+            {"vertices", b.num_vertices()},
+            {"faces", b.faces.rows()},
+            {"bones", b.num_bones()},
+            {"image_size", {b.image_width, b.image_height}},
+            {"phases", b.phases}};
+  } else if (s3o::is_regular_file(path + "/meta.json")) {
+    info = json::parse(s3o::read_text(path + "/meta.json"));
+    info["kind"] = "preprocess cache entry";
+    info.erase("frames");
+  } else if (s3o::is_regular_file(path + "/preprocess.json")) {
+    info = json::parse(s3o::read_text(path + "/preprocess.json"));
+    info["kind"] = "preprocess report";
+  } else {
+    throw s3o::InputError(path + " is neither an S3O bundle nor a cache entry");
+  }
+  if (json_output) std::cout << info.dump() << std::endl;
+  else std::cout << info.dump(2) << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"S3O: a rigged, animated 3D model from one video of an animal or a person"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", S3O_VERSION);
+
+  CommonArgs pre;
+  auto* preprocess = app.add_subcommand(
+      "preprocess", "read footage and masks, compute optical flow, and cache them");
+  add_common(preprocess, pre, false);
+
+  std::string info_path;
+  bool info_json = false;
+  auto* info = app.add_subcommand("info", "describe a bundle or a cache entry");
+  info->add_option("PATH", info_path, "bundle folder or cache entry")->required();
+  info->add_flag("--json", info_json, "print one JSON object");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+
+  std::signal(SIGINT, on_interrupt);
+  try {
+    if (*preprocess) return run_preprocess(pre);
+    if (*info) return run_info(info_path, info_json);
+  } catch (const s3o::Cancelled&) {
+    std::cerr << "\ns3o: cancelled; nothing was written" << std::endl;
+    return 130;
+  } catch (const s3o::InputError& e) {
+    std::cerr << "\ns3o: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "\ns3o: internal error: " << e.what() << std::endl;
+    return 1;
+  }
+  return 1;
+}

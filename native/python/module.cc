@@ -1,0 +1,332 @@
+// s3o_native: the native library for Python (the Blender add-on, tests, users' scripts).
+//
+// Numpy arrays in and out; the GIL is released during native work; the progress callback
+// (phase, fraction, message) is called with the GIL held, from whichever thread reports;
+// a CancelToken can be set from any Python thread. Errors become s3o_native.InputError
+// (bad input), s3o_native.Cancelled, or s3o_native.Error (their base).
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+
+#include "s3o/bundle/bundle.h"
+#include "s3o/core/error.h"
+#include "s3o/core/progress.h"
+#include "s3o/pipeline/preprocess.h"
+#include "s3o/pipeline/report.h"
+
+namespace py = pybind11;
+using nlohmann::json;
+
+namespace {
+
+// json <-> Python through the json module keeps every type exact and the code short.
+py::object to_python(const json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+json from_python(const py::handle& o) {
+  return json::parse(py::module_::import("json").attr("dumps")(o).cast<std::string>());
+}
+
+// Runs native work with the GIL released, reporting progress through a Python callable.
+// A Python exception raised in the callback cancels the work and is re-raised here.
+class PythonProgress {
+ public:
+  PythonProgress(py::object callback, std::shared_ptr<s3o::CancelToken> token)
+      : callback_(std::move(callback)),
+        token_(token ? std::move(token) : std::make_shared<s3o::CancelToken>()),
+        state_(std::make_shared<State>()) {}
+
+  s3o::Progress progress() const {
+    if (callback_.is_none()) return s3o::Progress(nullptr, token_);
+    auto state = state_;
+    auto token = token_;
+    py::object callback = callback_;
+    return s3o::Progress(
+        [state, token, callback](const std::string& phase, double f, const std::string& m) {
+          py::gil_scoped_acquire gil;
+          if (state->error) return;
+          try {
+            callback(phase, f, m);
+          } catch (py::error_already_set& e) {
+            state->error = std::make_unique<py::error_already_set>(std::move(e));
+            token->cancel();
+          }
+        },
+        token_);
+  }
+
+  template <typename F>
+  auto run(F&& work) {
+    try {
+      py::gil_scoped_release release;
+      return work(progress());
+    } catch (const s3o::Cancelled&) {
+      if (state_->error) {
+        py::error_already_set e = std::move(*state_->error);
+        state_->error.reset();
+        throw e;
+      }
+      throw;
+    }
+  }
+
+ private:
+  struct State {
+    std::unique_ptr<py::error_already_set> error;
+    ~State() {
+      if (error) {
+        py::gil_scoped_acquire gil;
+        error.reset();
+      }
+    }
+  };
+  py::object callback_;
+  std::shared_ptr<s3o::CancelToken> token_;
+  std::shared_ptr<State> state_;
+};
+
+template <typename T>
+py::array_t<T> stack(const std::vector<cv::Mat>& mats) {
+  if (mats.empty()) return py::array_t<T>(std::vector<py::ssize_t>{0});
+  const cv::Mat& m0 = mats[0];
+  std::vector<py::ssize_t> shape = {static_cast<py::ssize_t>(mats.size()), m0.rows, m0.cols};
+  if (m0.channels() > 1) shape.push_back(m0.channels());
+  py::array_t<T> a(shape);
+  const size_t per = m0.total() * m0.elemSize();
+  for (size_t i = 0; i < mats.size(); ++i) {
+    cv::Mat c = mats[i].isContinuous() ? mats[i] : mats[i].clone();
+    std::memcpy(reinterpret_cast<char*>(a.mutable_data()) + per * i, c.data, per);
+  }
+  return a;
+}
+
+template <typename Matrix>
+py::array_t<typename Matrix::Scalar> to_array(const Matrix& m) {
+  py::array_t<typename Matrix::Scalar> a({m.rows(), m.cols()});
+  std::memcpy(a.mutable_data(), m.data(), sizeof(typename Matrix::Scalar) * m.size());
+  return a;
+}
+
+template <typename Matrix>
+Matrix from_array(const py::handle& h, int cols, const std::string& name) {
+  using S = typename Matrix::Scalar;
+  auto a = py::array_t<S, py::array::c_style | py::array::forcecast>::ensure(h);
+  if (!a || a.ndim() != 2 || (cols > 0 && a.shape(1) != cols))
+    throw s3o::InputError(name + " must be a 2-D array" +
+                          (cols > 0 ? " with " + std::to_string(cols) + " columns" : ""));
+  Matrix m(a.shape(0), a.shape(1));
+  std::memcpy(m.data(), a.data(), sizeof(S) * m.size());
+  return m;
+}
+
+py::dict bundle_to_python(const s3o::Bundle& b) {
+  py::dict d;
+  const int T = b.num_frames(), B = b.num_bones(), N = b.num_vertices();
+  d["canonical_vertices"] = to_array(b.canonical_vertices);
+  d["faces"] = to_array(b.faces);
+  d["skin_weights"] = to_array(b.skin_weights);
+  py::array_t<float> G({T, B, 4, 4});
+  auto g = G.mutable_unchecked<4>();
+  for (int t = 0; t < T; ++t)
+    for (int k = 0; k < B; ++k)
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) g(t, k, r, c) = b.bone_transforms[t][k](r, c);
+  d["bone_transforms"] = G;
+  py::array_t<float> P({T, N, 3});
+  for (int t = 0; t < T; ++t)
+    std::memcpy(P.mutable_data(t), b.posed_vertices[t].data(), sizeof(float) * N * 3);
+  d["posed_vertices"] = P;
+  py::array_t<float> K({T, 3, 3});
+  auto k = K.mutable_unchecked<3>();
+  for (int t = 0; t < T; ++t)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) k(t, r, c) = b.intrinsics[t](r, c);
+  d["intrinsics"] = K;
+  json meta = b.extra.is_object() ? b.extra : json::object();
+  meta["format"] = "s3o-bundle";
+  meta["version"] = 1;
+  meta["image_size"] = {b.image_width, b.image_height};
+  meta["fps"] = b.fps ? json(*b.fps) : json(nullptr);
+  meta["frames"] = b.frames;
+  json bones = json::array();
+  for (const auto& bone : b.bones)
+    bones.push_back({{"name", bone.name}, {"parent", bone.parent},
+                     {"head", {bone.head.x(), bone.head.y(), bone.head.z()}},
+                     {"tail", {bone.tail.x(), bone.tail.y(), bone.tail.z()}}});
+  meta["bones"] = bones;
+  meta["phases"] = b.phases;
+  meta["settings"] = b.settings;
+  d["meta"] = to_python(meta);
+  return d;
+}
+
+s3o::Bundle bundle_from_python(const py::dict& d) {
+  auto need = [&d](const char* key) -> py::handle {
+    if (!d.contains(key)) throw s3o::InputError(std::string("the bundle needs '") + key + "'");
+    return d[key];
+  };
+  s3o::Bundle b;
+  const json meta = from_python(need("meta"));
+  try {
+    b.image_width = meta.at("image_size").at(0);
+    b.image_height = meta.at("image_size").at(1);
+    if (meta.contains("fps") && !meta["fps"].is_null()) b.fps = meta["fps"].get<double>();
+    b.frames = meta.at("frames").get<std::vector<std::string>>();
+    for (const auto& jb : meta.at("bones")) {
+      s3o::BundleBone bone;
+      bone.name = jb.at("name");
+      bone.parent = jb.at("parent");
+      for (int i = 0; i < 3; ++i) {
+        bone.head[i] = jb.at("head").at(i);
+        bone.tail[i] = jb.at("tail").at(i);
+      }
+      b.bones.push_back(bone);
+    }
+    b.phases = meta.value("phases", json::object());
+    b.settings = meta.value("settings", json::object());
+    static const std::set<std::string> known = {"format", "version", "image_size", "fps",
+                                                "frames", "bones", "phases", "settings"};
+    for (auto it = meta.begin(); it != meta.end(); ++it)
+      if (!known.count(it.key())) b.extra[it.key()] = it.value();
+  } catch (const json::exception& e) {
+    throw s3o::InputError(std::string("the bundle's meta lacks an entry or has one of the wrong type (") +
+                          e.what() + ")");
+  }
+  b.canonical_vertices = from_array<s3o::RowMatrixXf>(need("canonical_vertices"), 3, "canonical_vertices");
+  b.faces = from_array<s3o::RowMatrixXi>(need("faces"), 3, "faces");
+  b.skin_weights = from_array<s3o::RowMatrixXf>(need("skin_weights"), 0, "skin_weights");
+  auto G = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(need("bone_transforms"));
+  auto P = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(need("posed_vertices"));
+  auto K = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(need("intrinsics"));
+  if (!G || G.ndim() != 4 || G.shape(2) != 4 || G.shape(3) != 4)
+    throw s3o::InputError("bone_transforms must be a (T, B, 4, 4) array");
+  if (!P || P.ndim() != 3 || P.shape(2) != 3) throw s3o::InputError("posed_vertices must be (T, N, 3)");
+  if (!K || K.ndim() != 3 || K.shape(1) != 3 || K.shape(2) != 3)
+    throw s3o::InputError("intrinsics must be (T, 3, 3)");
+  auto g = G.unchecked<4>();
+  b.bone_transforms.assign(G.shape(0), std::vector<Eigen::Matrix4f>(G.shape(1)));
+  for (py::ssize_t t = 0; t < G.shape(0); ++t)
+    for (py::ssize_t k = 0; k < G.shape(1); ++k)
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) b.bone_transforms[t][k](r, c) = g(t, k, r, c);
+  for (py::ssize_t t = 0; t < P.shape(0); ++t) {
+    s3o::RowMatrixXf m(P.shape(1), 3);
+    std::memcpy(m.data(), P.data(t), sizeof(float) * m.size());
+    b.posed_vertices.push_back(std::move(m));
+  }
+  auto k = K.unchecked<3>();
+  for (py::ssize_t t = 0; t < K.shape(0); ++t) {
+    Eigen::Matrix3f m;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) m(r, c) = k(t, r, c);
+    b.intrinsics.push_back(m);
+  }
+  return b;
+}
+
+s3o::PreprocessOptions preprocess_options(const std::string& footage, const std::string& masks,
+                                          const std::optional<std::string>& cache, int working_size,
+                                          std::optional<double> fps, const std::string& flow,
+                                          const std::string& dis_preset, int threads) {
+  s3o::PreprocessOptions o;
+  o.footage.footage = footage;
+  o.footage.masks = masks;
+  o.footage.working_size = working_size;
+  o.footage.fps = fps;
+  o.flow.method = flow;
+  o.flow.dis_preset = dis_preset;
+  o.cache_dir = cache.value_or("");
+  o.threads = threads;
+  return o;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(s3o_native, m) {
+  m.doc() = "S3O native library: footage, flow, phases and bundles";
+  m.attr("__version__") = S3O_VERSION;
+  m.attr("PYTHON_VERSION") = S3O_PYTHON_VERSION;
+
+  static py::exception<s3o::Error> error(m, "Error");
+  static py::exception<s3o::InputError> input_error(m, "InputError", error.ptr());
+  static py::exception<s3o::Cancelled> cancelled(m, "Cancelled", error.ptr());
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const s3o::InputError& e) {
+      PyErr_SetString(input_error.ptr(), e.what());
+    } catch (const s3o::Cancelled& e) {
+      PyErr_SetString(cancelled.ptr(), e.what());
+    } catch (const s3o::Error& e) {
+      PyErr_SetString(error.ptr(), e.what());
+    } catch (const nlohmann::json::exception& e) {
+      PyErr_SetString(error.ptr(), e.what());
+    } catch (const cv::Exception& e) {
+      PyErr_SetString(error.ptr(), (std::string("OpenCV failed: ") + e.what()).c_str());
+    }
+  });
+
+  py::class_<s3o::CancelToken, std::shared_ptr<s3o::CancelToken>>(
+      m, "CancelToken", "Set from any thread to stop the native work at its next check.")
+      .def(py::init<>())
+      .def("cancel", &s3o::CancelToken::cancel)
+      .def_property_readonly("cancelled", &s3o::CancelToken::cancelled);
+
+  m.def(
+      "preprocess",
+      [](const std::string& footage, const std::string& masks, std::optional<std::string> cache,
+         int working_size, std::optional<double> fps, const std::string& flow,
+         const std::string& dis_preset, int threads, py::object progress,
+         std::shared_ptr<s3o::CancelToken> cancel, std::optional<std::string> out, bool arrays) {
+        const auto options = preprocess_options(footage, masks, cache, working_size, fps, flow,
+                                                dis_preset, threads);
+        PythonProgress runner(progress, cancel);
+        auto p = runner.run([&](const s3o::Progress& pr) {
+          auto result = std::make_shared<s3o::Preprocessed>(s3o::preprocess(options, pr));
+          if (out) s3o::write_preprocess_report(*out, *result);
+          return result;
+        });
+        py::dict d = to_python(s3o::preprocess_summary(*p));
+        if (arrays) {
+          d["images"] = stack<uint8_t>(p->footage.frames);
+          d["masks"] = stack<uint8_t>(p->footage.masks);
+          d["flow_forward"] = stack<float>(p->flow.forward);
+          d["flow_backward"] = stack<float>(p->flow.backward);
+          d["valid_forward"] = stack<uint8_t>(p->flow.forward_valid);
+          d["valid_backward"] = stack<uint8_t>(p->flow.backward_valid);
+        }
+        return d;
+      },
+      py::arg("footage"), py::arg("masks"), py::arg("cache") = py::none(),
+      py::arg("working_size") = 480, py::arg("fps") = py::none(), py::arg("flow") = "dis",
+      py::arg("dis_preset") = "medium", py::arg("threads") = 0, py::arg("progress") = py::none(),
+      py::arg("cancel") = nullptr, py::arg("out") = py::none(), py::arg("arrays") = false,
+      "Read footage and masks, compute forward/backward optical flow, cache them.\n"
+      "Returns a summary dict; with arrays=True also images (T,H,W,3 BGR uint8), masks\n"
+      "(T,H,W uint8), flow_forward/flow_backward (T-1,H,W,2 float32) and valid_* (T-1,H,W).");
+
+  m.def(
+      "read_bundle",
+      [](const std::string& path) {
+        s3o::Bundle b;
+        {
+          py::gil_scoped_release release;
+          b = s3o::read_bundle(path);
+        }
+        return bundle_to_python(b);
+      },
+      py::arg("path"), "Read a bundle into a dict of numpy arrays plus 'meta'.");
+  m.def(
+      "write_bundle",
+      [](const std::string& path, const py::dict& d) {
+        s3o::Bundle b = bundle_from_python(d);
+        py::gil_scoped_release release;
+        s3o::write_bundle(path, b);
+      },
+      py::arg("path"), py::arg("bundle"),
+      "Validate and write a bundle (dict as read_bundle returns) atomically.");
+}

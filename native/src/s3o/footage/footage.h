@@ -1,0 +1,60 @@
+// Footage: the input frames and masks, read, paired, cleaned and brought to the working
+// resolution, with the map back to the original pixels.
+//
+// Coordinates everywhere are continuous pixels with (0, 0) the top-left corner of the
+// frame (a pixel's centre is at +0.5), as in the bundle. So a point maps between the
+// working and the original frame by one scale: original = working / scale.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "s3o/core/progress.h"
+
+namespace s3o {
+
+struct FootageOptions {
+  // A video file (mp4, mov, avi, mkv, ...) or a folder of frames (jpg, png).
+  std::string footage;
+  // A folder of mask images (nonzero = foreground) or a mask video (> 127 = foreground).
+  std::string masks;
+  // Long side of the working resolution in pixels; 0 keeps the original size.
+  int working_size = 480;
+  // Frame rate of a frame folder (a video's own rate wins when this is unset).
+  std::optional<double> fps;
+
+  void Check() const;  // throws InputError naming the setting at fault
+};
+
+struct Footage {
+  cv::Size original_size;            // pixels of the input frames
+  cv::Size working_size;             // pixels of everything internal
+  double scale = 1.0;                // working = original * scale
+  std::optional<double> fps;         // frames per second where known
+  std::vector<std::string> frame_names;  // one per frame ("00000.jpg", or "frame_00000")
+  std::vector<cv::Mat> frames;       // T x CV_8UC3 (BGR), working size
+  std::vector<cv::Mat> masks;        // T x CV_8UC1 (0 or 255), cleaned, working size
+  std::vector<cv::Rect> bboxes;      // T bounding boxes of the masks, working pixels
+
+  int num_frames() const { return static_cast<int>(frames.size()); }
+};
+
+// Reads frames and masks, pairs them by order, cleans each mask (largest component,
+// holes filled) and resizes both to the working resolution.
+// Throws InputError for a missing or unreadable file, a file that is not a video, no
+// frames, masks fewer or more than the frames, masks of another size, an empty mask
+// (naming the frame), or a mask folder with files that are not images.
+Footage load_footage(const FootageOptions& options, const Progress& progress = {});
+
+// Cleans one binary mask in place: keeps the largest 8-connected component and fills
+// its holes. `mask` is CV_8UC1 with nonzero = foreground; the result is 0/255.
+void clean_mask(cv::Mat& mask);
+
+// The content-independent description of the inputs for cache keys: every input file's
+// path, size and a hash of its bytes. Same files and settings give the same key.
+std::string footage_fingerprint(const FootageOptions& options);
+
+}  // namespace s3o

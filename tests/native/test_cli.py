@@ -1,0 +1,115 @@
+"""The s3o command line: subcommands, help, exit codes, clear errors, the cache."""
+import json
+import os
+import shutil
+import subprocess
+
+import cv2
+import numpy as np
+import pytest
+
+from conftest import write_clip
+
+
+def run(cli, *args):
+    return subprocess.run([cli, *map(str, args)], capture_output=True, text=True, timeout=300)
+
+
+def test_help_on_every_subcommand(cli):
+    top = run(cli, "--help")
+    assert top.returncode == 0 and "preprocess" in top.stdout and "info" in top.stdout
+    for sub in ["preprocess", "info"]:
+        r = run(cli, sub, "--help")
+        assert r.returncode == 0 and "Usage" in r.stdout, sub
+
+
+def test_unknown_subcommand_and_missing_arguments_are_exit_2(cli):
+    assert run(cli, "bogus").returncode == 2
+    assert run(cli, "preprocess", "--footage", "x").returncode == 2
+
+
+def test_preprocess_writes_cache_and_report_then_reuses(cli, clip, tmp_path):
+    frames, masks = clip
+    args = ["preprocess", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--working-size", 80, "--json"]
+    first = run(cli, *args, "--out", tmp_path / "report")
+    assert first.returncode == 0, first.stderr
+    summary = json.loads(first.stdout)
+    assert summary["frames"] == 5 and summary["from_cache"] is False
+    assert (tmp_path / "report" / "preprocess.json").exists()
+    assert any((tmp_path / "report" / "debug").glob("flow_*.png"))
+    # plain progress lines when not on a terminal
+    assert "preprocess 100%" in first.stderr
+    second = run(cli, *args)
+    assert second.returncode == 0 and json.loads(second.stdout)["from_cache"] is True
+    info = run(cli, "info", summary["cache_entry"], "--json")
+    assert info.returncode == 0 and json.loads(info.stdout)["working_size"] == [80, 48]
+
+
+def expect_clear_error(r, needle):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = [l for l in r.stderr.strip().splitlines() if l.startswith("s3o: error:")]
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0], lines[0]
+
+
+def test_bad_inputs_exit_2_with_one_sentence_and_write_nothing(cli, tmp_path):
+    frames, masks = write_clip(tmp_path / "clip", frames=4, size=(96, 64))
+    out = tmp_path / "out"
+    base = ["preprocess", "--cache", tmp_path / "cache", "--out", out]
+
+    def check(needle, footage=frames, mask_dir=masks):
+        expect_clear_error(run(cli, *base, "--footage", footage, "--masks", mask_dir), needle)
+        assert not out.exists(), "a failed run must not leave an output folder"
+        leftovers = [p for p in tmp_path.iterdir() if p.name.startswith(".out.partial")]
+        assert not leftovers
+
+    check("missing.mp4", footage=tmp_path / "missing.mp4")
+    (tmp_path / "text.mp4").write_text("not a video")
+    check("text.mp4 is not a video", footage=tmp_path / "text.mp4")
+    w = cv2.VideoWriter(str(tmp_path / "empty.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10, (96, 64))
+    w.release()
+    check("empty.avi", footage=tmp_path / "empty.avi")
+    spare = tmp_path / "spare.png"
+    shutil.move(masks / "00003.png", spare)
+    check("3 masks")
+    shutil.copy(spare, masks / "00003.png")
+    shutil.copy(spare, masks / "00004.png")
+    check("5 masks")
+    os.remove(masks / "00004.png")
+    cv2.imwrite(str(masks / "00001.png"), np.full((32, 32), 255, np.uint8))
+    check("00001.png is 32x32")
+    cv2.imwrite(str(masks / "00001.png"), np.zeros((64, 96), np.uint8))
+    check("frame 1")
+    shutil.copy(spare, masks / "00001.png")
+    (masks / "notes.txt").write_text("x")
+    check("notes.txt")
+    os.remove(masks / "notes.txt")
+    # an output folder that cannot be written (even root cannot create folders in /proc)
+    r = run(cli, "preprocess", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", "/proc/s3o-cannot-write")
+    expect_clear_error(r, "/proc/s3o-cannot-write")
+    # an output folder holding a user's files is never replaced
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.txt").write_text("precious")
+    r = run(cli, "preprocess", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", mine)
+    expect_clear_error(r, "did not write")
+    assert (mine / "thesis.txt").read_text() == "precious"
+    # a bad setting names the setting
+    r = run(cli, "preprocess", "--footage", frames, "--masks", masks, "--flow", "raft")
+    expect_clear_error(r, "flow method")
+
+
+def test_dog_preprocess_caches_and_second_run_reuses(cli, davis, tmp_path):
+    dog = davis("dog")
+    args = ["preprocess", "--footage", dog / "frames", "--masks", dog / "masks", "--cache",
+            tmp_path / "cache", "--json", "--threads", 2]
+    first = run(cli, *args)
+    assert first.returncode == 0, first.stderr
+    s = json.loads(first.stdout)
+    assert s["frames"] == 60 and s["working_size"] == [480, 270] and not s["from_cache"]
+    assert s["flow_reliable_on_subject"] > 0.8
+    second = json.loads(run(cli, *args).stdout)
+    assert second["from_cache"] and second["cache_entry"] == s["cache_entry"]

@@ -1,0 +1,142 @@
+"""The pybind11 module: preprocessing, progress and cancel from Python threads, bundles."""
+import json
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+from conftest import SHARED, write_clip
+
+
+def test_module_reports_its_python(native):
+    import sys
+    assert native.PYTHON_VERSION == f"{sys.version_info.major}.{sys.version_info.minor}"
+    assert native.__version__
+
+
+def test_preprocess_returns_arrays_and_reuses_the_cache(native, tmp_path):
+    frames, masks = write_clip(tmp_path / "clip", frames=5, size=(320, 192), speed=4)
+    calls = []
+    r = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160,
+                          progress=lambda p, f, m: calls.append((p, f, m)), arrays=True)
+    assert r["frames"] == 5 and not r["from_cache"]
+    assert r["working_size"] == [160, 96] and r["original_size"] == [320, 192]
+    assert r["images"].shape == (5, 96, 160, 3) and r["images"].dtype == np.uint8
+    assert r["masks"].shape == (5, 96, 160) and set(np.unique(r["masks"])) == {0, 255}
+    assert r["flow_forward"].shape == (4, 96, 160, 2) and r["flow_forward"].dtype == np.float32
+    # The disc moves 4 px per frame at 320 wide: 2 px at 160 wide, to the right.
+    inside = r["masks"][1] > 0
+    assert abs(np.median(r["flow_forward"][1][inside][:, 0]) - 2.0) < 0.3
+    assert abs(np.median(r["flow_forward"][1][inside][:, 1])) < 0.3
+    assert calls and calls[-1][1] == 1.0 and all(c[0] == "preprocess" for c in calls)
+    again = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160)
+    assert again["from_cache"] and again["cache_entry"] == r["cache_entry"]
+
+
+def test_cancel_from_another_thread_stops_the_work(native, tmp_path):
+    frames, masks = write_clip(tmp_path / "long", frames=40, size=(320, 192))
+    token = native.CancelToken()
+    seen = []
+
+    def progress(phase, fraction, message):
+        seen.append(fraction)
+
+    result = {}
+
+    def work():
+        try:
+            native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=0,
+                              flow="farneback", progress=progress, cancel=token)
+            result["ok"] = True
+        except native.Cancelled:
+            result["cancelled"] = True
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    # The GIL is released during the native work: this thread keeps running and cancels.
+    while not seen and worker.is_alive():
+        worker.join(0.01)
+    token.cancel()
+    worker.join(30)
+    assert not worker.is_alive()
+    assert result == {"cancelled": True}
+    assert not any((tmp_path / "cache").glob("preprocess-*"))
+
+
+def test_exception_in_progress_callback_propagates(native, clip, tmp_path):
+    frames, masks = clip
+
+    def bad(phase, fraction, message):
+        raise RuntimeError("callback failed")
+
+    with pytest.raises(RuntimeError, match="callback failed"):
+        native.preprocess(str(frames), str(masks), cache=str(tmp_path / "c"), progress=bad)
+
+
+def test_bad_input_is_an_input_error_naming_the_file(native, clip, tmp_path):
+    frames, masks = clip
+    with pytest.raises(native.InputError, match="nothing.mp4"):
+        native.preprocess(str(tmp_path / "nothing.mp4"), str(masks))
+    with pytest.raises(native.InputError, match="flow method"):
+        native.preprocess(str(frames), str(masks), flow="raft")
+    assert issubclass(native.InputError, native.Error)
+    assert issubclass(native.Cancelled, native.Error)
+
+
+def small_bundle(frames=3):
+    """Two bones in a chain, the child bending about its head; LBS-exact."""
+    x = np.linspace(0, 2, 11, dtype=np.float32)
+    V = np.stack([np.repeat(x, 2), np.tile([-0.1, 0.1], 11), np.zeros(22)], 1).astype(np.float32)
+    faces = np.array([[2 * i, 2 * i + 1, 2 * i + 3] for i in range(10)] +
+                     [[2 * i, 2 * i + 3, 2 * i + 2] for i in range(10)], np.int32)
+    w = 1 / (1 + np.exp(-10 * (V[:, 0] - 1)))
+    W = np.stack([1 - w, w], 1).astype(np.float32)
+    G = np.zeros((frames, 2, 4, 4), np.float32)
+    for t in range(frames):
+        root = np.eye(4)
+        root[:3, 3] = [0, 0, 4 + t]
+        a = 0.3 * t
+        bend = np.eye(4)
+        bend[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        bend[:3, 3] = np.array([1, 0, 0]) - bend[:3, :3] @ np.array([1, 0, 0])
+        G[t, 0], G[t, 1] = root, root @ bend
+    Xh = np.concatenate([V, np.ones((22, 1), np.float32)], 1)
+    P = np.einsum("nb,tbij,nj->tni", W, G, Xh)[..., :3].astype(np.float32)
+    K = np.repeat(np.array([[[200, 0, 160], [0, 200, 120], [0, 0, 1]]], np.float32), frames, 0)
+    meta = {"image_size": [320, 240], "fps": 24.0, "frames": [f"{t:05d}.jpg" for t in range(frames)],
+            "bones": [{"name": "root", "parent": -1, "head": [0, 0, 0], "tail": [1, 0, 0]},
+                      {"name": "tip", "parent": 0, "head": [1, 0, 0], "tail": [2, 0, 0]}],
+            "phases": {}, "settings": {"made_by": "test"}, "canonical_frame": 1}
+    return {"meta": meta, "canonical_vertices": V, "faces": faces, "skin_weights": W,
+            "bone_transforms": G, "posed_vertices": P, "intrinsics": K}
+
+
+def test_bundle_round_trip_and_shared_checker(native, tmp_path):
+    b = small_bundle()
+    native.write_bundle(str(tmp_path / "b"), b)
+    r = native.read_bundle(str(tmp_path / "b"))
+    for k in ["canonical_vertices", "faces", "skin_weights", "bone_transforms", "posed_vertices",
+              "intrinsics"]:
+        np.testing.assert_allclose(r[k], b[k], atol=1e-6)
+    assert r["meta"]["canonical_frame"] == 1 and r["meta"]["settings"] == {"made_by": "test"}
+    # numpy alone reads what the native writer wrote
+    assert np.load(tmp_path / "b" / "posed_vertices.npy").dtype == np.float32
+    meta = json.loads((tmp_path / "b" / "reconstruction.json").read_text())
+    assert meta["format"] == "s3o-bundle" and meta["version"] == 1
+    checker = SHARED / "tools" / "check_bundle.py"
+    if not checker.exists():
+        pytest.skip(f"{checker} is absent")
+    out = subprocess.run(["/usr/bin/python3", str(checker), str(tmp_path / "b"), "--strict-kinematic"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout
+    assert "bundle ok" in out.stdout
+
+
+def test_write_bundle_refuses_a_broken_one_and_writes_nothing(native, tmp_path):
+    b = small_bundle()
+    b["posed_vertices"] = b["posed_vertices"] + 0.5
+    with pytest.raises(native.Error, match="linear blend skinning"):
+        native.write_bundle(str(tmp_path / "bad"), b)
+    assert not (tmp_path / "bad").exists()
+    assert list(tmp_path.iterdir()) == []
