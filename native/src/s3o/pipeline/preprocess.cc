@@ -80,7 +80,7 @@ void write_entry(const std::string& entry, const Preprocessed& p, const Preproce
                {"footage", o.footage.footage},
                {"masks", o.footage.masks},
                {"flow", o.flow.method},
-               {"seconds", p.seconds}};
+               {"timings", p.timings}};
   write_stack<uint8_t>(folder.file("frames.npy"), f.frames);
   write_stack<uint8_t>(folder.file("masks.npy"), f.masks);
   std::vector<int32_t> boxes;
@@ -159,7 +159,10 @@ Preprocessed preprocess(const PreprocessOptions& options, const Progress& progre
   const std::string entry = preprocess_cache_entry(options);
   if (is_regular_file(entry + "/meta.json")) {
     try {
+      const auto t0 = std::chrono::steady_clock::now();
       Preprocessed p = read_entry(entry);
+      p.timings["cache_read_s"] =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       progress.report("preprocess", 1, "reused the cached footage and flow");
       return p;
@@ -171,9 +174,16 @@ Preprocessed preprocess(const PreprocessOptions& options, const Progress& progre
     }
   }
   Preprocessed p;
+  auto since = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto t0 = std::chrono::steady_clock::now();
   p.footage = load_footage(options.footage, progress.sub(0, 0.1));
+  p.timings["read_s"] = since(t0);
+  t0 = std::chrono::steady_clock::now();
   p.flow = compute_video_flow(p.footage.frames, options.flow, progress);
-  p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  p.timings["flow_s"] = since(t0);
+  t0 = std::chrono::steady_clock::now();
   progress.report("preprocess", 0.96, "writing the cache");
   const std::string cache_dir = resolve_cache_dir(options.cache_dir);
   std::error_code ec;
@@ -181,6 +191,8 @@ Preprocessed preprocess(const PreprocessOptions& options, const Progress& progre
   if (ec) throw InputError("cannot create the cache folder " + cache_dir + ": " + ec.message());
   write_entry(entry, p, options);
   p.cache_entry = entry;
+  p.timings["write_s"] = since(t0);
+  p.seconds = since(start);
   progress.report("preprocess", 1, "preprocessed " + std::to_string(p.footage.num_frames()) +
                                        " frames");
   return p;

@@ -4,6 +4,7 @@
 // same inputs reads the entry instead of computing it, and later phases find it there.
 #pragma once
 
+#include <map>
 #include <string>
 
 #include "s3o/core/progress.h"
@@ -29,6 +30,8 @@ struct Preprocessed {
   std::string cache_entry;  // the folder this was read from or written to
   bool from_cache = false;  // true when the entry existed and was reused
   double seconds = 0;       // wall time of this call
+  // Wall time of each step of this call: read_s (footage), flow_s, write_s (the cache).
+  std::map<std::string, double> timings;
 };
 
 // Loads the footage and computes the flow, or reads both from the cache entry of these

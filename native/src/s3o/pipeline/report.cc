@@ -28,6 +28,7 @@ json preprocess_summary(const Preprocessed& p) {
           {"cache_entry", p.cache_entry},
           {"from_cache", p.from_cache},
           {"seconds", p.seconds},
+          {"timings", p.timings},
           {"flow_reliable_on_subject", total > 0 ? reliable / total : 0.0}};
 }
 
