@@ -1,0 +1,100 @@
+"""Settings the panel shows: per scene (inputs, phase settings, rig choices) and preferences."""
+import bpy
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
+                       StringProperty)
+
+from . import native
+
+ANCHOR_ITEMS = [
+    ("ROOT", "Root Fixed", "The subject's root stays put and the camera moves around it"),
+    ("CAMERA", "Camera Fixed", "The camera stays where it is at the first frame and the root moves"),
+]
+FLOW_ITEMS = [
+    ("dis", "DIS", "OpenCV's dense inverse search optical flow"),
+    ("farneback", "Farneback", "OpenCV's Farneback optical flow"),
+    ("deepflow", "DeepFlow", "OpenCV contrib's DeepFlow (slower)"),
+    ("pcaflow", "PCAFlow", "OpenCV contrib's PCAFlow"),
+    ("tvl1", "TV-L1", "OpenCV contrib's dual TV-L1 optical flow (slowest)"),
+]
+
+
+class S3OSceneSettings(bpy.types.PropertyGroup):
+    footage: StringProperty(
+        name="Footage", subtype="FILE_PATH",
+        description="A video file, or a folder of frames (pick any frame in it)")
+    masks: StringProperty(
+        name="Masks", subtype="FILE_PATH",
+        description="A mask video, or a folder of mask images (pick any mask in it)")
+    clip: PointerProperty(name="Clip", type=bpy.types.MovieClip,
+                          description="The footage as a movie clip (made by Import Footage)")
+    fps: FloatProperty(name="Frame Rate", default=0.0, min=0.0, max=1000.0,
+                       description="Frames per second of a frame folder; 0 reads it from the video "
+                                   "(24 for a folder)")
+    working_size: IntProperty(name="Working Resolution", default=480, min=64, max=4096,
+                              description="Long side in pixels the phases work at")
+    flow: EnumProperty(name="Optical Flow", items=FLOW_ITEMS, default="dis")
+    mesh_vertices: IntProperty(name="Mesh Resolution", default=2000, min=100, max=200000,
+                               description="About how many vertices the reconstructed mesh has")
+    merge_threshold: FloatProperty(
+        name="Skeleton Granularity (t_o)", default=0.95, min=0.5, max=0.999, precision=3,
+        description="Bones whose motion agrees above this cosine similarity merge; lower gives "
+                    "fewer bones (the paper shows 0.99, 0.95, 0.90)")
+    threads: IntProperty(name="Threads", default=0, min=0, max=256,
+                         description="Worker threads for the native phases; 0 uses every core")
+    bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
+                           description="A reconstruction bundle folder to build the rig from")
+    anchor: EnumProperty(name="World", items=ANCHOR_ITEMS, default="ROOT",
+                         description="What stays fixed in the Blender world")
+    build_after: BoolProperty(name="Build Rig When Done", default=True,
+                              description="Build the rig as soon as a phase writes a bundle")
+
+    def native_settings(self):
+        """Keyword settings for the phases (see phases.py)."""
+        return {"working_size": self.working_size, "fps": self.fps if self.fps > 0 else None,
+                "flow": self.flow, "threads": self.threads, "mesh_vertices": self.mesh_vertices,
+                "merge_threshold": round(self.merge_threshold, 4)}
+
+
+def draw_native_status(layout, st):
+    box = layout.box()
+    if st.ok:
+        box.label(text=f"Native module {st.version}", icon="CHECKMARK")
+        box.label(text="Phases: " + (", ".join(st.phases) if st.phases else "none"))
+    else:
+        col = box.column(align=True)
+        col.alert = True
+        col.label(text="Native module unavailable", icon="ERROR")
+        for line in wrap(st.message, 44):
+            col.label(text=line)
+    box.operator("s3o.check_native", icon="FILE_REFRESH")
+
+
+def wrap(text, width):
+    words, lines, cur = text.split(), [], ""
+    for w in words:
+        if cur and len(cur) + 1 + len(w) > width:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = f"{cur} {w}" if cur else w
+    if cur:
+        lines.append(cur)
+    return lines
+
+
+class S3OPreferences(bpy.types.AddonPreferences):
+    bl_idname = __package__
+
+    cache_dir: StringProperty(
+        name="Cache Folder", subtype="DIR_PATH",
+        description="Where phase results are kept; empty keeps them in s3o_cache beside the .blend")
+
+    def draw(self, context):
+        layout = self.layout
+        draw_native_status(layout, native.status())
+        layout.prop(self, "cache_dir")
+
+
+def preferences(context):
+    addon = context.preferences.addons.get(__package__)
+    return addon.preferences if addon else None

@@ -1,0 +1,128 @@
+"""The sidebar panel (View3D > Sidebar > S3O), in the order of the work."""
+import bpy
+
+from . import jobs, native, phases, props
+from .operators import PHASE_ITEMS, STATE, cache_root
+
+
+class _Panel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "S3O"
+
+
+class S3O_PT_main(_Panel, bpy.types.Panel):
+    bl_idname = "S3O_PT_main"
+    bl_label = "S3O"
+
+    def draw(self, context):
+        props.draw_native_status(self.layout, native.status())
+
+
+class S3O_PT_footage(_Panel, bpy.types.Panel):
+    bl_idname = "S3O_PT_footage"
+    bl_label = "1. Footage"
+    bl_parent_id = "S3O_PT_main"
+
+    def draw(self, context):
+        s = context.scene.s3o
+        col = self.layout.column()
+        col.label(text="Footage (video or frame folder)")
+        col.prop(s, "footage", text="")
+        col.label(text="Masks (mask video or folder)")
+        col.prop(s, "masks", text="")
+        col.prop(s, "fps")
+        col.operator("s3o.import_footage", icon="FILE_MOVIE")
+        if s.clip is not None:
+            col.label(text=f"{s.clip.name}: {s.clip.frame_duration} frames, "
+                           f"{s.clip.size[0]}x{s.clip.size[1]}", icon="SEQUENCE")
+
+
+class S3O_PT_phases(_Panel, bpy.types.Panel):
+    bl_idname = "S3O_PT_phases"
+    bl_label = "2. Phases"
+    bl_parent_id = "S3O_PT_main"
+
+    def draw(self, context):
+        s = context.scene.s3o
+        layout = self.layout
+        st = native.status()
+        col = layout.column()
+        col.prop(s, "working_size", text="Working Size")
+        col.prop(s, "flow", text="Flow")
+        col.prop(s, "mesh_vertices", text="Vertices")
+        col.prop(s, "merge_threshold", text="Granularity t_o")
+        col.prop(s, "threads")
+        grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
+        for ident, label, _ in PHASE_ITEMS:
+            cell = grid.row()
+            try:
+                phases.plan(ident, st.phases)
+                cell.enabled = st.ok
+            except phases.PlanError:
+                cell.enabled = False
+            op = cell.operator("s3o.run_phase", text=label, icon="PLAY")
+            op.phase = ident
+        job = STATE.job
+        if job is not None and not job.finished:
+            snap = job.snapshot()
+            box = layout.box()
+            box.label(text=f"{snap['phase'] or snap['step']} ({snap['step_index'] + 1}/"
+                           f"{snap['steps']})", icon="TIME")
+            if hasattr(box, "progress"):  # Blender 4.0 and later
+                box.progress(factor=snap["fraction"], text=f"{snap['fraction'] * 100:.0f}%")
+            else:
+                row = box.row()
+                row.enabled = False
+                row.prop(context.window_manager, "s3o_progress", slider=True)
+            if snap["message"]:
+                box.label(text=snap["message"])
+            box.operator("s3o.cancel", icon="CANCEL")
+        elif STATE.last:
+            box = layout.box()
+            failed = job is not None and job.state == jobs.FAILED
+            box.alert = failed
+            for i, line in enumerate(props.wrap(STATE.last, 44)):
+                box.label(text=line, icon=("ERROR" if failed else "INFO") if i == 0 else "BLANK1")
+        root = cache_root(context)
+        layout.label(text="Cache: " + _short(root), icon="FILE_FOLDER")
+        if not bpy.data.filepath:
+            for i, line in enumerate(props.wrap("Save the .blend to keep the cache beside it.", 24)):
+                layout.label(text=line, icon="INFO" if i == 0 else "BLANK1")
+
+
+class S3O_PT_rig(_Panel, bpy.types.Panel):
+    bl_idname = "S3O_PT_rig"
+    bl_label = "3. Rig"
+    bl_parent_id = "S3O_PT_main"
+
+    def draw(self, context):
+        s = context.scene.s3o
+        col = self.layout.column()
+        col.label(text="Bundle (reconstruction folder)")
+        col.prop(s, "bundle", text="")
+        col.prop(s, "anchor")
+        col.prop(s, "build_after")
+        op = col.operator("s3o.build_rig", icon="ARMATURE_DATA")
+        op.bundle = s.bundle
+        if STATE.last_rig:
+            col.label(text="Last built: " + STATE.last_rig, icon="OUTLINER_OB_ARMATURE")
+
+
+class S3O_PT_export(_Panel, bpy.types.Panel):
+    bl_idname = "S3O_PT_export"
+    bl_label = "4. Export"
+    bl_parent_id = "S3O_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        col.operator("s3o.export_glb", icon="EXPORT")
+        col.operator("s3o.export_fbx", icon="EXPORT")
+
+
+def _short(path, width=40):
+    return path if len(path) <= width else "..." + path[-(width - 3):]
+
+
+classes = (S3O_PT_main, S3O_PT_footage, S3O_PT_phases, S3O_PT_rig, S3O_PT_export)
