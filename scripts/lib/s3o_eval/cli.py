@@ -1,0 +1,58 @@
+"""scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR]"""
+import argparse
+import json
+import sys
+
+from .errors import InputError
+
+USAGE = """Evaluate a reconstruction bundle on a data folder (DAVIS layout, optionally with the
+groundtruth/ folder of scripts/render_groundtruth): PCK-T and silhouette IoU always, Chamfer
+and F@2% where there is a true mesh, CD-J2J and joint counts where there is a true skeleton."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise InputError(f"{message} (usage: scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR]).")
+
+
+def _fmt(v, digits=1):
+    return "-" if v is None else (f"{v:.{digits}f}" if isinstance(v, float) else str(v))
+
+
+def main(argv=None):
+    p = _Parser(prog="scripts/evaluate", description=USAGE)
+    p.add_argument("bundle", help="bundle folder (ignored with --zero)")
+    p.add_argument("data", help="data folder: masks/, keypoints.json, meta.json, groundtruth/")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--zero", action="store_true", help="the no-motion baseline: keypoints stay where they were")
+    p.add_argument("--pictures", metavar="DIR", help="write overlays of chosen frames to DIR")
+    p.add_argument("--samples", type=int, default=2000, help="surface samples per mesh and frame for Chamfer/F")
+    try:
+        a = p.parse_args(argv)
+        if a.samples < 10:
+            raise InputError("--samples must be at least 10.")
+        from .evaluation import evaluate
+        out = evaluate(a.bundle, a.data, zero=a.zero, pictures=a.pictures, samples=a.samples)
+    except InputError as e:
+        print(f"evaluate: {e}", file=sys.stderr)
+        return 2
+    if a.json:
+        print(json.dumps(out))
+    else:
+        lines = [f"{out['data']}: {out['frames']} frames ({out['mode']})",
+                 f"  PCK-T   {_fmt(out.get('PCK-T'))} % over {out['pairs_keypoints']} keypoint transfers",
+                 f"  mIoU    {_fmt(out.get('mIoU'), 3)} (worst frame {_fmt(out.get('IoU_min'), 3)})"]
+        if "Chamfer" in out:
+            lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
+                         f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")
+        if "CD-J2J" in out:
+            lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
+                         f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")
+        if out.get("pictures"):
+            lines.append(f"  pictures: {', '.join(out['pictures'])}")
+        print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""One evaluation of a bundle on a data folder: every metric the data has the truth for."""
+import os
+import time
+
+import numpy as np
+
+from . import metrics
+from .errors import InputError
+from .io import load_mask, read_bundle, read_data
+from .raster import rasterize
+
+
+def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0):
+    """Returns the result object `scripts/evaluate --json` prints.
+
+    Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
+    "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/ has the truth, "Chamfer" and
+    "F@2%" (percent of the true bounding-box diagonal), "alignment_scale", and for a true
+    skeleton "CD-J2J" (fraction of the body length), "joints", "joints_true", "bones",
+    "bones_true". zero: the no-motion baseline, needing no bundle (its "mIoU" is that of the
+    first frame's mask held still)."""
+    t0 = time.monotonic()
+    data = read_data(data_path)
+    W, H = data.size
+    T = data.num_frames
+    masks = {}
+
+    def mask(i):
+        if i not in masks:
+            m = load_mask(data.mask_path(i))
+            if m.shape != (H, W):
+                raise InputError(f"mask {data.mask_path(i)} is {m.shape[1]}x{m.shape[0]}, the first mask is {W}x{H}.")
+            masks[i] = m
+        return masks[i]
+
+    out = {"data": os.path.basename(os.path.normpath(data_path)), "frames": T, "mode": "zero" if zero else "bundle"}
+    ann_frames = {a["frame"] for a in data.annotations}
+    rasters = {}
+    sil = {}
+    b = None
+    if zero:
+        ious = [metrics.iou(mask(0), mask(t)) for t in range(T)]
+    else:
+        b = read_bundle(bundle_path)
+        if b.num_frames != T:
+            raise InputError(f"{os.path.join(bundle_path, 'posed_vertices.npy')} has {b.num_frames} frames, "
+                             f"{os.path.join(data_path, 'masks')} has {T} masks.")
+        size = b.meta.get("image_size")
+        if isinstance(size, list) and len(size) == 2 and tuple(size) != (W, H):
+            raise InputError(f"{os.path.join(bundle_path, 'reconstruction.json')} says image_size {size}, "
+                             f"the masks of {data_path} are {W}x{H}.")
+        ious = []
+        for t in range(T):
+            fid, bary, _ = rasterize(b.posed_vertices[t], b.faces, b.intrinsics[t], W, H)
+            if t in ann_frames:
+                rasters[t] = (fid, bary)
+            if pictures:
+                sil[t] = fid >= 0
+            ious.append(metrics.iou(fid >= 0, mask(t)))
+    out["mIoU"] = float(np.mean(ious))
+    out["IoU_min"] = float(np.min(ious))
+    out["IoU_per_frame"] = [float(x) for x in ious]
+    pck = None
+    if data.annotations:
+        pck = metrics.pck_t(data.annotations, lambda i: float(mask(i).sum()),
+                            None if zero else b.posed_vertices, None if zero else b.faces,
+                            None if zero else b.intrinsics, rasters.__getitem__, zero=zero)
+        out["PCK-T"] = pck["PCK-T"]
+        out["pairs_keypoints"] = pck["pairs_keypoints"]
+    else:
+        out["PCK-T"] = None
+        out["pairs_keypoints"] = 0
+    gt = data.groundtruth
+    sim = None
+    if gt is not None and not zero:
+        r = metrics.chamfer_fscore(b.posed_vertices, b.faces, gt.posed_vertices, gt.faces, samples=samples, seed=seed)
+        sim = r.pop("alignment")
+        out.update(r)
+        out["alignment_scale"] = float(sim[0])
+    if b is not None:
+        out["bones"] = len(b.bones)
+    if gt is not None and gt.joints is not None:
+        sk = gt.skeleton or {}
+        out["bones_true"] = len(sk.get("bones", [])) or None
+        out["joints_true"] = int(gt.joints.shape[1])
+        if not zero and b.bone_transforms is not None and b.bones:
+            body = float(sk.get("body_length") or 0) or float(np.ptp(gt.posed_vertices[0], axis=0).max())
+            pj = metrics.bundle_joints(b.bones, b.bone_transforms)
+            out.update(metrics.skeleton_metrics(pj, gt.joints, body, sim))
+    if pictures:
+        from .pictures import write_pictures
+        out["pictures"] = write_pictures(pictures, data, b, sil, mask, pck)
+    out["seconds"] = round(time.monotonic() - t0, 3)
+    return out

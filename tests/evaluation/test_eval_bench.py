@@ -1,0 +1,90 @@
+"""scripts/bench: sections, markers, measured children, and a whole run with a stand-in CLI."""
+import os
+import stat
+import sys
+
+
+import eval_scenes as scenes
+from eval_common import LIB, PY, REPO, run
+from s3o_bench import cli, document, pipeline
+
+
+def test_sections_have_a_name_a_one_line_title_and_run():
+    mods = cli.discover()
+    names = [m.NAME for m in mods]
+    assert {"reconstruction", "rendering", "evaluator"} <= set(names)
+    assert len(set(names)) == len(names)
+    for m in mods:
+        assert m.TITLE and "\n" not in m.TITLE and callable(m.run)
+
+
+def test_only_the_marked_section_is_rewritten(tmp_path):
+    path = str(tmp_path / "B.md")
+    document.update(path, {"a": "first A", "b": "first B"}, ["a", "b"])
+    text = open(path).read()
+    assert text.index("first A") < text.index("first B") and text.startswith("# Benchmarks")
+    with open(path, "a") as f:
+        f.write("\nA note by hand.\n")
+    document.update(path, {"b": "second B"})
+    text = open(path).read()
+    assert "second B" in text and "first B" not in text and "first A" in text and "A note by hand." in text
+    document.update(path, {"c": "new C"})
+    assert document.sections_in(path) == ["a", "b", "c"]
+
+
+def test_children_are_measured(tmp_path):
+    m = pipeline.run_measured([sys.executable, "-c", "b = bytearray(80_000_000); print('done')"],
+                              str(tmp_path / "log"))
+    assert m.returncode == 0 and m.last_line == "done"
+    assert m.peak_mb > 75 and m.wall_s > 0
+    m = pipeline.run_measured([sys.executable, "-c", "import time; time.sleep(30)"], str(tmp_path / "log"), timeout=0.5)
+    assert m.timed_out and m.returncode != 0
+
+
+def test_a_missing_cli_is_reported_not_run(tmp_path):
+    info = pipeline.detect(str(tmp_path / "s3o"))
+    assert not info["available"] and "not built" in info["reason"]
+    r = pipeline.run_clip(None, str(tmp_path / "s3o"), info, str(tmp_path))
+    assert r.status.startswith("not yet available")
+
+
+FAKE = """\
+#!{py}
+# a stand-in for build/bin/s3o: 'reconstruct' writes the true plate as the bundle
+import json, os, sys
+sys.path.insert(0, {lib!r}); sys.path.insert(0, {tests!r})
+if sys.argv[1:] == ["--help"]:
+    print("Subcommands:\\n  reconstruct   footage in, bundle out\\n  info   describe")
+    sys.exit(0)
+args = dict(zip(sys.argv[2::2], sys.argv[3::2]))
+import numpy as np, eval_scenes as scenes
+from s3o_eval.synthetic import write_bundle
+V, F = scenes.plate_sequence({offsets})
+write_bundle(args["--out"], V, F, scenes.K, extra={{"phases": {{"preprocess_s": 0.5, "fine_s": 1.5}}}})
+"""
+
+
+def test_a_whole_run_writes_the_table(tmp_path):
+    offsets = [0, 4, 8, 12]
+    data = tmp_path / "plate"
+    scenes.plate_data(data, offsets)
+    fake = tmp_path / "s3o"
+    fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
+    fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
+    out = tmp_path / "BENCH.md"
+    out.write_text("# Benchmarks\n\nkept text\n")
+    r = run([PY, REPO / "scripts" / "bench", "--only", "reconstruction", "--clips", data, "--s3o", fake,
+             "--out", out, "--cache", tmp_path / "cache"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = out.read_text()
+    assert "kept text" in text and "<!-- bench:reconstruction -->" in text and "<!-- /bench:reconstruction -->" in text
+    assert "scripts/bench --only reconstruction" in text
+    row = next(l for l in text.splitlines() if l.startswith("| plate |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    header = next(l for l in text.splitlines() if l.startswith("| clip |"))
+    col = dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
+    assert col["status"] == "ok" and col["frames"] == "4"
+    assert col["PCK-T"] == "100.0" and col["mIoU"] == "1.000" and col["preprocess s"] == "0.5"
+    assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
+    r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", out])
+    assert r.returncode == 2 and "nosuch" in r.stderr
