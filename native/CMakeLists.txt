@@ -5,6 +5,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video o
 find_package(Ceres 2.0 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(OpenMesh REQUIRED)
+find_package(CGAL 5 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -15,12 +16,23 @@ file(GLOB_RECURSE S3O_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 file(GLOB_RECURSE S3O_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/s3o/*_test.cc)
 list(REMOVE_ITEM S3O_SOURCES ${S3O_TEST_SOURCES})
 
-add_library(s3o STATIC ${S3O_SOURCES})
-target_include_directories(s3o PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${XXHASH_INCLUDE_DIR})
+file(GLOB_RECURSE S3O_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/s3o/*.h)
+# s3o/source_hash.h: a hash of the sources, regenerated whenever one changes.
+set(S3O_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_custom_command(
+  OUTPUT ${S3O_GENERATED}/s3o/source_hash.h
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/src/s3o
+          -DOUT=${S3O_GENERATED}/s3o/source_hash.h -P ${CMAKE_CURRENT_SOURCE_DIR}/source_hash.cmake
+  DEPENDS ${S3O_SOURCES} ${S3O_HEADERS} ${CMAKE_CURRENT_SOURCE_DIR}/source_hash.cmake
+  COMMENT "Hashing the native sources")
+
+add_library(s3o STATIC ${S3O_SOURCES} ${S3O_GENERATED}/s3o/source_hash.h)
+target_include_directories(s3o PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${XXHASH_INCLUDE_DIR}
+                           ${S3O_GENERATED})
 target_compile_definitions(s3o PUBLIC S3O_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
 target_compile_options(s3o PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(s3o PUBLIC
-  Eigen3::Eigen ${OpenCV_LIBS} Ceres::ceres embree OpenMeshCore OpenMeshTools
+  Eigen3::Eigen ${OpenCV_LIBS} Ceres::ceres embree OpenMeshCore OpenMeshTools CGAL::CGAL
   nlohmann_json::nlohmann_json Threads::Threads ${XXHASH_LIBRARY})
 
 add_executable(s3o_cli cli/main.cc)

@@ -20,6 +20,7 @@
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
 #include "s3o/core/progress.h"
+#include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
 #include "s3o/pipeline/report.h"
 
@@ -49,11 +50,14 @@ class Reporter {
                    percent, message.c_str());
       if (fraction >= 1) std::fprintf(stderr, "\n");
       std::fflush(stderr);
-    } else if (phase != last_phase_ || percent >= last_percent_ + 10 || fraction >= 1) {
-      if (!(phase == last_phase_ && percent == last_percent_))
+    } else {
+      // A line when the phase changes, every 10 percent, and at its end.
+      const bool new_phase = phase != last_phase_;
+      if (new_phase || percent >= last_percent_ + 10 || (percent == 100 && last_percent_ < 100)) {
         std::fprintf(stderr, "%s %3d%% %s\n", phase.c_str(), percent, message.c_str());
-      last_phase_ = phase;
-      last_percent_ = percent;
+        last_phase_ = phase;
+        last_percent_ = percent;
+      }
     }
   }
   void finish() {
@@ -71,6 +75,9 @@ struct CommonArgs {
   int threads = 0, working_size = 480;
   double fps = 0;
   bool quiet = false, json_output = false;
+  // Phase settings.
+  int canonical_frame = -1, mesh_vertices = 2000;
+  bool no_symmetry = false, fresh = false, no_debug = false;
 
   s3o::PreprocessOptions preprocess_options() const {
     s3o::PreprocessOptions o;
@@ -84,7 +91,30 @@ struct CommonArgs {
     o.threads = threads;
     return o;
   }
+
+  s3o::PhaseOptions phase_options() const {
+    s3o::PhaseOptions o;
+    o.preprocess = preprocess_options();
+    o.coarse.canonical.frame = canonical_frame;
+    o.coarse.mesh.target_vertices = mesh_vertices;
+    o.coarse.lift.symmetry = !no_symmetry;
+    o.out = out;
+    o.reuse_cache = !fresh;
+    o.debug_pictures = !no_debug;
+    return o;
+  }
 };
+
+void add_phase_options(CLI::App* cmd, CommonArgs& a) {
+  cmd->add_option("--canonical-frame", a.canonical_frame,
+                  "frame of the side view to start from (0-based), -1 = choose automatically")
+      ->capture_default_str();
+  cmd->add_option("--mesh-vertices", a.mesh_vertices, "vertices of the canonical mesh (about)")
+      ->capture_default_str();
+  cmd->add_flag("--no-symmetry", a.no_symmetry, "do not mirror symmetric limbs across the body");
+  cmd->add_flag("--fresh", a.fresh, "recompute phase results even when the cache holds them");
+  cmd->add_flag("--no-debug", a.no_debug, "no debug pictures in the bundle");
+}
 
 void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
   cmd->add_option("--footage", a.footage, "video file or folder of frames (jpg, png)")->required();
@@ -122,6 +152,20 @@ int run_preprocess(const CommonArgs& a) {
               << p.footage.working_size.width << "x" << p.footage.working_size.height << " in "
               << p.seconds << " s" << (p.from_cache ? " (from the cache)" : "") << "\n"
               << "cache: " << p.cache_entry << std::endl;
+  }
+  return 0;
+}
+
+int run_phase(const CommonArgs& a, s3o::PhaseResult (*phase)(const s3o::PhaseOptions&,
+                                                            const s3o::Progress&)) {
+  Reporter reporter(a.quiet);
+  s3o::Progress progress(std::ref(reporter), g_cancel);
+  const s3o::PhaseResult r = phase(a.phase_options(), progress);
+  reporter.finish();
+  if (a.json_output) {
+    std::cout << r.summary.dump() << std::endl;
+  } else {
+    std::cout << "bundle: " << r.bundle << "\n" << r.summary.dump(1) << std::endl;
   }
   return 0;
 }
@@ -165,6 +209,12 @@ int main(int argc, char** argv) {
       "preprocess", "read footage and masks, compute optical flow, and cache them");
   add_common(preprocess, pre, false);
 
+  CommonArgs coarse_args;
+  auto* coarse = app.add_subcommand(
+      "coarse", "the coarse phase: 2D skeletons, canonical frame, 3D skeleton, coarse shape");
+  add_common(coarse, coarse_args, true);
+  add_phase_options(coarse, coarse_args);
+
   std::string info_path;
   bool info_json = false;
   auto* info = app.add_subcommand("info", "describe a bundle or a cache entry");
@@ -187,6 +237,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_interrupt);
   try {
     if (*preprocess) return run_preprocess(pre);
+    if (*coarse) return run_phase(coarse_args, &s3o::run_coarse);
     if (*info) return run_info(info_path, info_json);
   } catch (const s3o::Cancelled&) {
     std::cerr << "\ns3o: cancelled; nothing was written" << std::endl;

@@ -17,6 +17,7 @@
 #include "s3o/bundle/bundle.h"
 #include "s3o/core/error.h"
 #include "s3o/core/progress.h"
+#include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
 #include "s3o/pipeline/report.h"
 
@@ -244,6 +245,55 @@ s3o::PreprocessOptions preprocess_options(const std::string& footage, const std:
   return o;
 }
 
+// The keyword arguments every phase takes, after footage, masks and out.
+s3o::PhaseOptions phase_options(const std::string& footage, const std::string& masks,
+                                const std::string& out, const py::kwargs& kw) {
+  auto get = [&kw](const char* key, auto fallback) {
+    using T = decltype(fallback);
+    return kw.contains(key) && !kw[key].is_none() ? kw[key].cast<T>() : fallback;
+  };
+  static const std::set<std::string> known = {
+      "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
+      "mesh_vertices", "symmetry", "fresh", "debug_pictures"};
+  for (const auto& item : kw) {
+    const std::string key = py::str(item.first);
+    if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
+  }
+  s3o::PhaseOptions o;
+  std::optional<double> fps;
+  if (kw.contains("fps") && !kw["fps"].is_none()) fps = kw["fps"].cast<double>();
+  o.preprocess = preprocess_options(footage, masks,
+                                    get("cache", std::string()).empty()
+                                        ? std::optional<std::string>()
+                                        : std::optional<std::string>(get("cache", std::string())),
+                                    get("working_size", 480), fps, get("flow", std::string("dis")),
+                                    get("dis_preset", std::string("medium")), get("threads", 0));
+  o.coarse.canonical.frame = get("canonical_frame", -1);
+  o.coarse.mesh.target_vertices = get("mesh_vertices", 2000);
+  o.coarse.lift.symmetry = get("symmetry", true);
+  o.reuse_cache = !get("fresh", false);
+  o.debug_pictures = get("debug_pictures", true);
+  o.out = out;
+  return o;
+}
+
+// Binds a phase: f(footage, masks, out, *, progress=None, cancel=None, **settings) -> dict.
+template <typename Phase>
+void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
+  m.def(
+      name,
+      [phase](const std::string& footage, const std::string& masks, const std::string& out,
+              py::object progress, std::shared_ptr<s3o::CancelToken> cancel, py::kwargs kw) {
+        const s3o::PhaseOptions options = phase_options(footage, masks, out, kw);
+        PythonProgress runner(progress, cancel);
+        const s3o::PhaseResult r =
+            runner.run([&](const s3o::Progress& pr) { return phase(options, pr); });
+        return to_python(r.summary);
+      },
+      py::arg("footage"), py::arg("masks"), py::arg("out"), py::kw_only(),
+      py::arg("progress") = py::none(), py::arg("cancel") = nullptr, doc);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(s3o_native, m) {
@@ -308,6 +358,12 @@ PYBIND11_MODULE(s3o_native, m) {
       "Read footage and masks, compute forward/backward optical flow, cache them.\n"
       "Returns a summary dict; with arrays=True also images (T,H,W,3 BGR uint8), masks\n"
       "(T,H,W uint8), flow_forward/flow_backward (T-1,H,W,2 float32) and valid_* (T-1,H,W).");
+
+  def_phase(m, "coarse", &s3o::run_coarse,
+            "The coarse phase into the bundle folder `out`. Settings as keywords: cache,\n"
+            "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
+            "mesh_vertices, symmetry, fresh, debug_pictures. Returns a summary dict with\n"
+            "'bundle', 'canonical_frame', 'canonical_iou', 'bones', 'phases', ...");
 
   m.def(
       "read_bundle",

@@ -18,7 +18,7 @@ def run(cli, *args):
 def test_help_on_every_subcommand(cli):
     top = run(cli, "--help")
     assert top.returncode == 0 and "preprocess" in top.stdout and "info" in top.stdout
-    for sub in ["preprocess", "info"]:
+    for sub in ["preprocess", "coarse", "info"]:
         r = run(cli, sub, "--help")
         assert r.returncode == 0 and "Usage" in r.stdout, sub
 
@@ -113,3 +113,57 @@ def test_dog_preprocess_caches_and_second_run_reuses(cli, davis, tmp_path):
     assert s["flow_reliable_on_subject"] > 0.8
     second = json.loads(run(cli, *args).stdout)
     assert second["from_cache"] and second["cache_entry"] == s["cache_entry"]
+
+
+def check_bundle(bundle):
+    from conftest import SHARED
+    checker = SHARED / "tools" / "check_bundle.py"
+    if not checker.exists():
+        pytest.skip(f"{checker} is absent")
+    r = subprocess.run(["/usr/bin/python3", str(checker), str(bundle), "--strict-kinematic"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout
+    return r.stdout
+
+
+def test_coarse_on_dog_writes_a_bundle_and_reuses_the_cache(cli, davis, tmp_path):
+    dog = davis("dog")
+    args = ["coarse", "--footage", dog / "frames", "--masks", dog / "masks", "--cache",
+            tmp_path / "cache", "--out", tmp_path / "bundle", "--json", "--threads", 2]
+    first = run(cli, *args)
+    assert first.returncode == 0, first.stderr
+    s = json.loads(first.stdout)
+    assert s["endpoints"] == 6 and s["bones"] >= 6
+    assert s["canonical_iou"] >= 0.85
+    assert "coarse 100%" in first.stderr
+    check_bundle(tmp_path / "bundle")
+    meta = json.loads((tmp_path / "bundle" / "reconstruction.json").read_text())
+    assert meta["canonical_frame"] == s["canonical_frame"]
+    assert meta["settings"]["threads"] == 2 and "coarse_s" in meta["phases"]
+    assert (tmp_path / "bundle" / "debug" / "skeleton2d.png").exists()
+    assert (tmp_path / "bundle" / "debug" / "coarse_overlay.png").exists()
+    posed = np.load(tmp_path / "bundle" / "posed_vertices.npy")
+    second = json.loads(run(cli, *args).stdout)
+    assert second["from_cache"] and second["canonical_frame"] == s["canonical_frame"]
+    # the cached model rewrites the same bundle
+    assert np.array_equal(np.load(tmp_path / "bundle" / "posed_vertices.npy"), posed)
+    # and a fresh run of the same build and settings computes the same model
+    fresh = run(cli, *args, "--fresh")
+    assert fresh.returncode == 0 and not json.loads(fresh.stdout)["from_cache"]
+    assert np.array_equal(np.load(tmp_path / "bundle" / "posed_vertices.npy"), posed)
+
+
+def test_coarse_on_a_blob_still_gives_a_valid_bundle(cli, clip, tmp_path):
+    frames, masks = clip
+    r = run(cli, "coarse", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", tmp_path / "b", "--json")
+    assert r.returncode == 0, r.stderr
+    check_bundle(tmp_path / "b")
+
+
+def test_coarse_bad_setting_is_exit_2(cli, clip, tmp_path):
+    frames, masks = clip
+    r = run(cli, "coarse", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", tmp_path / "b", "--canonical-frame", 99)
+    expect_clear_error(r, "99")
+    assert not (tmp_path / "b").exists()

@@ -117,7 +117,8 @@ void validate_bundle(const Bundle& b) {
   }
 }
 
-void write_bundle(const std::string& dir, const Bundle& b) {
+void write_bundle(const std::string& dir, const Bundle& b,
+                  const std::function<void(const std::string&)>& extra) {
   validate_bundle(b);
   AtomicFolder folder(dir);
   const int T = b.num_frames(), B = b.num_bones(), N = b.num_vertices();
@@ -160,6 +161,7 @@ void write_bundle(const std::string& dir, const Bundle& b) {
   meta["phases"] = b.phases;
   meta["settings"] = b.settings;
   write_text_atomic(folder.file("reconstruction.json"), meta.dump(1));
+  if (extra) extra(folder.path());
   folder.commit();
 }
 

@@ -2,6 +2,7 @@
 // file that the add-on, the evaluators and users' scripts all read.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,8 +57,10 @@ void validate_bundle(const Bundle& bundle);
 
 // Writes the bundle to `dir` through a temporary sibling folder renamed into place.
 // An existing `dir` is replaced only when it is empty or was written by S3O; otherwise
-// InputError, and nothing is touched. Validates first.
-void write_bundle(const std::string& dir, const Bundle& bundle);
+// InputError, and nothing is touched. Validates first. `extra(folder)`, when given, adds
+// further files (debug pictures) to the temporary folder before it is renamed.
+void write_bundle(const std::string& dir, const Bundle& bundle,
+                  const std::function<void(const std::string& folder)>& extra = {});
 
 // Reads a bundle; InputError naming the file when one is missing or malformed.
 Bundle read_bundle(const std::string& dir);

@@ -1,0 +1,21 @@
+# Writes OUT (a header) defining S3O_SOURCE_HASH: a hash of every native source and
+# header. Cached phase results are keyed by it, so changed code never reuses a stale
+# model while an unchanged build keeps its cache. Rewrites OUT only when the hash changes.
+file(GLOB_RECURSE files "${SRC}/*.h" "${SRC}/*.cc")
+list(SORT files)
+set(all "")
+foreach(f IN LISTS files)
+  if(NOT f MATCHES "_test\\.cc$")
+    file(SHA256 "${f}" h)
+    string(APPEND all "${h}")
+  endif()
+endforeach()
+string(SHA256 digest "${all}")
+string(SUBSTRING "${digest}" 0 16 digest)
+set(content "#pragma once\n#define S3O_SOURCE_HASH \"${digest}\"\n")
+if(EXISTS "${OUT}")
+  file(READ "${OUT}" old)
+endif()
+if(NOT old STREQUAL content)
+  file(WRITE "${OUT}" "${content}")
+endif()

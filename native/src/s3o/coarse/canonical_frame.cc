@@ -1,0 +1,65 @@
+#include "s3o/coarse/canonical_frame.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "s3o/core/error.h"
+
+namespace s3o {
+
+void CanonicalFrameOptions::Check() const {
+  require(frame >= -1, "canonical.frame must be a frame index (from 0) or -1 for automatic");
+  require(std::isfinite(ratio_tolerance) && ratio_tolerance >= 0 && ratio_tolerance < 1,
+          "canonical.ratio_tolerance must be at least 0 and below 1");
+  require(max_endpoints >= 0 && max_endpoints <= 1000,
+          "canonical.max_endpoints must be between 0 and 1000");
+}
+
+CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skeletons,
+                                            const CanonicalFrameOptions& options) {
+  options.Check();
+  const int T = static_cast<int>(skeletons.size());
+  if (T == 0) throw InputError("there are no frames to choose a canonical frame from");
+  CanonicalFrameChoice choice;
+  choice.ratios.resize(T);
+  for (int t = 0; t < T; ++t) choice.ratios[t] = skeletons[t].extent_ratio();
+  if (options.frame >= 0) {
+    if (options.frame >= T)
+      throw InputError("canonical.frame is " + std::to_string(options.frame) + " but the footage has " +
+                       std::to_string(T) + " frames (0 to " + std::to_string(T - 1) + ")");
+    choice.frame = options.frame;
+    choice.candidates = {options.frame};
+    choice.reason = "frame " + std::to_string(options.frame) + " was chosen by the user";
+    return choice;
+  }
+  std::vector<int> pool;
+  for (int t = 0; t < T; ++t)
+    if (!options.avoid_border || !skeletons[t].touches_border) pool.push_back(t);
+  const bool all_border = pool.empty();
+  if (all_border)
+    for (int t = 0; t < T; ++t) pool.push_back(t);
+  double best_ratio = 0;
+  for (int t : pool) best_ratio = std::max(best_ratio, choice.ratios[t]);
+  for (int t : pool)
+    if (choice.ratios[t] >= (1 - options.ratio_tolerance) * best_ratio) choice.candidates.push_back(t);
+  // Quality first (endpoints up to the cap), then the paper's ratio, then the earliest.
+  int chosen = choice.candidates.front();
+  auto quality = [&](int t) { return std::min(skeletons[t].num_endpoints(), options.max_endpoints); };
+  for (int t : choice.candidates) {
+    if (quality(t) > quality(chosen) ||
+        (quality(t) == quality(chosen) && choice.ratios[t] > choice.ratios[chosen]))
+      chosen = t;
+  }
+  choice.frame = chosen;
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "frame %d: extent ratio %.2f (best %.2f), %d endpoints, among %d side views%s",
+                chosen, choice.ratios[chosen], best_ratio, skeletons[chosen].num_endpoints(),
+                static_cast<int>(choice.candidates.size()),
+                all_border ? " (every frame touches the border)" : "");
+  choice.reason = text;
+  return choice;
+}
+
+}  // namespace s3o

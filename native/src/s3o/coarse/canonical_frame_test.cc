@@ -1,0 +1,94 @@
+#include "s3o/coarse/canonical_frame.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "s3o/core/error.h"
+#include "s3o/skeleton2d/test_shapes.h"
+
+namespace s3o {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// The quadruped turning from a front view (90 degrees) through the side view (0) on.
+std::vector<Skeleton2D> turning_sequence(const std::vector<double>& yaws_deg) {
+  std::vector<Skeleton2D> out;
+  for (double yaw : yaws_deg) out.push_back(skeleton2d(testing_shapes::quadruped(cv::Size(640, 400), yaw * kDeg)));
+  return out;
+}
+
+TEST(CanonicalFrame, SideViewOfATurningQuadruped) {
+  const std::vector<double> yaws = {90, 70, 50, 30, 15, 0, -15, -35, -60, -85};
+  const auto skeletons = turning_sequence(yaws);
+  const CanonicalFrameChoice c = choose_canonical_frame(skeletons);
+  EXPECT_EQ(c.frame, 5) << c.reason;
+  ASSERT_EQ(c.ratios.size(), yaws.size());
+  // The ratio is what the paper says: largest at the side view, small at the front view.
+  EXPECT_GT(c.ratios[5], 1.2);
+  EXPECT_LT(c.ratios[0], 0.8);
+  EXPECT_FALSE(c.reason.empty());
+}
+
+TEST(CanonicalFrame, BorderFramesAreAvoided) {
+  auto skeletons = turning_sequence({60, 0, 20});
+  // The side view slides half out of the frame.
+  cv::Mat m = testing_shapes::quadruped(cv::Size(640, 400), 0);
+  cv::Mat shifted = cv::Mat::zeros(m.size(), m.type());
+  m(cv::Rect(200, 0, 440, 400)).copyTo(shifted(cv::Rect(0, 0, 440, 400)));
+  skeletons[1] = skeleton2d(shifted);
+  ASSERT_TRUE(skeletons[1].touches_border);
+  EXPECT_EQ(choose_canonical_frame(skeletons).frame, 2);
+  CanonicalFrameOptions o;
+  o.avoid_border = false;
+  o.ratio_tolerance = 0;
+  const int f = choose_canonical_frame(skeletons, o).frame;
+  EXPECT_EQ(f, skeletons[1].extent_ratio() > skeletons[2].extent_ratio() ? 1 : 2);
+  // When every frame touches the border, one is still chosen.
+  EXPECT_GE(choose_canonical_frame({skeletons[1]}).frame, 0);
+}
+
+TEST(CanonicalFrame, QualityBreaksTies) {
+  // Same extent, but one view hides two legs behind the others: the full one wins, even
+  // though it comes later.
+  const cv::Size size(640, 400);
+  cv::Mat hidden = cv::Mat::zeros(size, CV_8UC1);
+  for (const auto& c : testing_shapes::quadruped_parts()) {
+    if (c.r == 12 && c.a.z() < 0) continue;  // far legs
+    cv::line(hidden, testing_shapes::project(c.a, 0, size), testing_shapes::project(c.b, 0, size), 255,
+             static_cast<int>(2 * c.r));
+  }
+  std::vector<Skeleton2D> skeletons = {skeleton2d(hidden), skeleton2d(testing_shapes::quadruped(size, 0))};
+  ASSERT_EQ(skeletons[0].num_endpoints(), 4);
+  ASSERT_EQ(skeletons[1].num_endpoints(), 6);
+  EXPECT_EQ(choose_canonical_frame(skeletons).frame, 1);
+  // Without a tolerance the paper's rule alone decides.
+  CanonicalFrameOptions o;
+  o.ratio_tolerance = 0;
+  const int f = choose_canonical_frame(skeletons, o).frame;
+  EXPECT_EQ(f, skeletons[0].extent_ratio() > skeletons[1].extent_ratio() ? 0 : 1);
+}
+
+TEST(CanonicalFrame, UserChoiceAndErrors) {
+  const auto skeletons = turning_sequence({90, 0, 45});
+  CanonicalFrameOptions o;
+  o.frame = 2;
+  EXPECT_EQ(choose_canonical_frame(skeletons, o).frame, 2);
+  o.frame = 3;
+  EXPECT_THROW(choose_canonical_frame(skeletons, o), InputError);
+  o.frame = -2;
+  EXPECT_THROW(o.Check(), InputError);
+  EXPECT_THROW(choose_canonical_frame({}), InputError);
+  o = {};
+  o.ratio_tolerance = 1.5;
+  EXPECT_THROW(choose_canonical_frame(skeletons, o), InputError);
+  // Blobs only (ratio 0 everywhere): still a frame, the first.
+  cv::Mat disc = cv::Mat::zeros(200, 200, CV_8UC1);
+  cv::circle(disc, cv::Point(100, 100), 50, 255, cv::FILLED);
+  EXPECT_EQ(choose_canonical_frame({skeleton2d(disc), skeleton2d(disc)}).frame, 0);
+}
+
+}  // namespace
+}  // namespace s3o
