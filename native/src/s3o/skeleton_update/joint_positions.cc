@@ -1,0 +1,86 @@
+#include "s3o/skeleton_update/joint_positions.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace s3o {
+
+JointUpdate update_joints(const ArticulatedModel& model, const SkeletonUpdateOptions& options) {
+  options.Check();
+  model.Check();
+  const Skeleton& S = model.skeleton;
+  const int B = S.size(), N = model.num_vertices();
+  const Eigen::MatrixXd& W = model.weights;
+  const double t_r = options.joint_weight_threshold;
+  JointUpdate out;
+  std::vector<Eigen::Vector3d> head(B), tail(B);
+  for (int b = 0; b < B; ++b) head[b] = S.bones[b].head;
+  for (int c = 1; c < B; ++c) {
+    const int p = S.bones[c].parent;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (int n = 0; n < N; ++n)
+      if (W(n, p) >= t_r && W(n, c) >= t_r) {
+        sum += model.vertices.row(n).transpose();
+        ++count;
+      }
+    if (count > 0) {
+      head[c] = sum / count;
+      ++out.moved;
+    } else {
+      ++out.kept;
+    }
+  }
+  // The continuing child of each bone: its head was nearest the bone's tail.
+  std::vector<int> next(B, -1);
+  std::vector<double> best(B, INFINITY);
+  for (int c = 1; c < B; ++c) {
+    const int p = S.bones[c].parent;
+    const double d = (S.bones[c].head - S.bones[p].tail).norm();
+    if (d < best[p]) {
+      best[p] = d;
+      next[p] = c;
+    }
+  }
+  const std::vector<std::vector<int>> part = dominated_vertices(W);
+  for (int b = 0; b < B; ++b) {
+    const Bone& bone = S.bones[b];
+    if (next[b] >= 0) {
+      tail[b] = head[next[b]];
+      continue;
+    }
+    const Eigen::Vector3d offset = bone.tail - bone.head;
+    tail[b] = head[b] + offset;
+    if (!(offset.norm() > 1e-12)) continue;
+    const Eigen::Vector3d d = offset.normalized();
+    double reach = -INFINITY;
+    for (int n : part[b]) reach = std::max(reach, (model.vertices.row(n).transpose() - head[b]).dot(d));
+    if (reach > 1e-9 * offset.norm()) tail[b] = head[b] + d * reach;
+  }
+  // A bone whose two ends came together keeps its old length along its old direction.
+  for (int b = 0; b < B; ++b)
+    if (!((tail[b] - head[b]).norm() > 1e-9 * std::max(1.0, skeleton_extent(S))))
+      tail[b] = head[b] + (S.bones[b].tail - S.bones[b].head);
+
+  std::vector<EditedBone> bones = unchanged_bones(model);
+  double shift = 0;
+  for (int b = 0; b < B; ++b) {
+    shift = std::max({shift, (head[b] - S.bones[b].head).norm(), (tail[b] - S.bones[b].tail).norm()});
+    bones[b].bone.head = head[b];
+    bones[b].bone.tail = tail[b];
+  }
+  const double extent = skeleton_extent(S);
+  out.max_shift = extent > 0 ? shift / extent : 0;
+  std::vector<std::string> changes;
+  if (out.max_shift > 1e-9) {
+    char line[128];
+    std::snprintf(line, sizeof line, "joints: %d placed from their vertices, %d kept; largest move %.3g of the skeleton",
+                  out.moved, out.kept, out.max_shift);
+    changes.push_back(line);
+  }
+  out.edit = apply_edit(model, bones, model.symmetric_bones, std::move(changes), options);
+  return out;
+}
+
+}  // namespace s3o

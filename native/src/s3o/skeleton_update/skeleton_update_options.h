@@ -1,0 +1,132 @@
+// The settings of the skeleton update (paper 3.4, the M-step), shared by all of its
+// operations: bone shifting, skeleton growth, physically constrained refinement (merging,
+// new joints), joint positions, upsampling, and how motion and weights are carried across.
+#pragma once
+
+#include <vector>
+
+#include "s3o/articulation/skinning.h"
+#include "s3o/render/ray_scene.h"
+
+namespace s3o {
+
+struct SkeletonUpdateOptions {
+  // Which operations one call of skeleton_update() runs, in this order: shift, grow,
+  // merge, split (new joints), joints, upsample. Algorithm 1 of the paper runs shift +
+  // grow while e < e1, upsample alone at e == e1 and merge + split + joints after it;
+  // the lead's schedule sets these flags per call (adapt_stage(), upsample_stage() and
+  // refine_stage() below give the three).
+  bool shift = true;
+  bool grow = true;
+  bool merge = true;
+  bool split = true;
+  bool joints = true;
+  bool upsample = false;
+
+  // Skeleton growth: an end part (the vertices a leaf bone dominates) whose extent along
+  // its edge exceeds growth_factor times its initial extent is split into
+  // growth_sections sections (k) along the edge.
+  double growth_factor = 2.0;
+  int growth_sections = 2;
+
+  // Merging (t_o, the user's granularity control): a parent and child whose 2D motion
+  // directions F^B (paper eq. 2) keep a cosine similarity above merge_threshold over the
+  // frames of evidence become one bone. The paper shows 0.99, 0.95 and 0.90; lower merges
+  // more and gives coarser skeletons (never more bones: refinement.h).
+  double merge_threshold = 0.95;
+  // A frame pair is evidence for a parent-child pair when both are visible (visible skin
+  // weight at least min_visible_weight and at least min_visible_fraction of the bone's
+  // total) and at least one of them moves: its mean flow is at least min_motion pixels.
+  // A frame where both are still carries no evidence.
+  double min_motion = 0.5;
+  double min_visible_weight = 3.0;
+  double min_visible_fraction = 0.1;
+  // Compare the bones' motion relative to the body (the root's fitted motion taken out of
+  // the flow) rather than the raw flow, which on real footage points the same way for
+  // every part (motion_evidence.h edge_agreement()); false: the paper's raw F^B.
+  bool merge_relative_to_root = true;
+  // A bone moves relative to the body when its mean flow exceeds this many times the
+  // frame's noise (the median disagreement between the flow and the model's own motion).
+  double motion_noise_factor = 1.0;
+  // The paper merges when the similarity stays above t_o in every frame (the minimum over
+  // the frames of evidence). On real footage one frame where the fit slipped or the flow
+  // failed (we measured cosines of -0.9 on nearly every edge of the dog clip in one such
+  // frame) then vetoes every merge, and t_o loses its effect; so we compare this quantile
+  // of the frames' similarities with t_o instead (0 is the paper's minimum; 0.1 ignores
+  // the worst tenth of the frames).
+  double merge_quantile = 0.1;
+  // A pair (for merging) or a bone (for a new joint) with fewer frames of evidence is left
+  // as it is (no evidence, no change).
+  int min_evidence_frames = 3;
+
+  // New joints (t_d): a bone whose length, as the optical flow sees it, varies by more than
+  // length_threshold (relative) is split at its middle. The variation is reversible: the
+  // part must shorten and lengthen again (or the reverse) by that much, as a joint that
+  // flexes and extends does; the flow's drift, which goes one way, is not counted. A frame
+  // pair changes the length by at most length_step_limit (log), so that a frame where the
+  // fit slipped cannot fake a bend.
+  double length_threshold = 0.1;
+  double length_step_limit = 0.1;
+  // The head-end and tail-end vertex groups of a part are the first and last
+  // length_group_fraction of its rigid core's extent along the bone, each needing at least
+  // min_group_vertices visible vertices in a frame pair, and a projected distance of at
+  // least min_projected_length pixels between them, for that pair to count.
+  // Only the part's rigid core counts (the vertices whose weight for the bone is at least
+  // length_core_weight; the more firmly held half of the part when that leaves too few):
+  // near a joint the skinning blends two bones and would fake a change of length.
+  double length_group_fraction = 1.0 / 3.0;
+  double length_core_weight = 0.75;
+  int min_group_vertices = 3;
+  double min_projected_length = 8.0;
+
+  // Joint positions (t_r): a joint is the mean canonical position of the vertices whose
+  // skin weights for both of its bones are at least joint_weight_threshold.
+  double joint_weight_threshold = 0.4;
+
+  // Upsampling: every bone becomes upsample_sections bones of equal length.
+  int upsample_sections = 2;
+
+  // No operation makes the skeleton larger than this (growth, new joints and upsampling
+  // stop at it).
+  int max_bones = 128;
+
+  // Carrying the model across. The operations themselves carry the skin weights exactly
+  // (a split bone's weight is shared among its sections, merged bones' weights add up),
+  // so that with the motion re-expressed the posed mesh is unchanged where that is
+  // possible. At the end of skeleton_update():
+  //  - recompute_weights: W = skinning_weights(V, Gaussians), the model's invariant (and
+  //    the way bone shifting takes effect);
+  //  - refit_motion: the poses are re-fitted (least squares, per frame) to the posed mesh
+  //    the call started from, which absorbs what the weights and moved joints changed.
+  SkinningOptions skinning;
+  bool recompute_weights = true;
+  bool refit_motion = true;
+  int refit_iterations = 20;
+  int refit_max_vertices = 600;  // per frame, spread over the bones
+
+  // Flow evidence: vertices visible in frame t (Embree ray casting), inside the mask and,
+  // when reliable_flow_only, on a pixel the forward-backward check marks reliable.
+  VisibilityOptions visibility;
+  bool reliable_flow_only = true;
+  // Mirrored bones (ArticulatedModel::symmetric_bones) decide together: a mirrored pair of
+  // edges merges when both qualify (or the one with evidence does), a mirrored pair of
+  // bones gets a new joint or grows when either does.
+  bool symmetric = true;
+
+  // skeleton_update() reports the skeleton as changed when its structure changed or a
+  // joint moved by more than joint_tolerance times the skeleton's extent.
+  double joint_tolerance = 0.01;
+
+  // Frames of the debug pictures; empty: the canonical frame.
+  std::vector<int> debug_frames;
+  bool debug_pictures = true;
+
+  void Check() const;  // throws InputError naming the setting at fault
+
+  // The three stages of Algorithm 1 with these settings otherwise.
+  SkeletonUpdateOptions adapt_stage() const;     // e < e1: shift + grow (+ joints)
+  SkeletonUpdateOptions upsample_stage() const;  // e == e1: upsample
+  SkeletonUpdateOptions refine_stage() const;    // e > e1: merge + split + joints (+ shift)
+};
+
+}  // namespace s3o
