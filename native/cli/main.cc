@@ -76,8 +76,9 @@ struct CommonArgs {
   double fps = 0;
   bool quiet = false, json_output = false;
   // Phase settings.
-  int canonical_frame = -1, mesh_vertices = 2000;
-  bool no_symmetry = false, fresh = false, no_debug = false;
+  int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
+  double merge_threshold = 0.95;
+  bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::PreprocessOptions preprocess_options() const {
     s3o::PreprocessOptions o;
@@ -98,6 +99,9 @@ struct CommonArgs {
     o.coarse.canonical.frame = canonical_frame;
     o.coarse.mesh.target_vertices = mesh_vertices;
     o.coarse.lift.symmetry = !no_symmetry;
+    o.skeleton_update.merge_threshold = merge_threshold;
+    o.learn_skeleton = !no_skeleton_update;
+    if (epochs >= 0) o.fine.epochs = epochs;
     o.out = out;
     o.reuse_cache = !fresh;
     o.debug_pictures = !no_debug;
@@ -114,6 +118,16 @@ void add_phase_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_flag("--no-symmetry", a.no_symmetry, "do not mirror symmetric limbs across the body");
   cmd->add_flag("--fresh", a.fresh, "recompute phase results even when the cache holds them");
   cmd->add_flag("--no-debug", a.no_debug, "no debug pictures in the bundle");
+}
+
+void add_fine_options(CLI::App* cmd, CommonArgs& a) {
+  cmd->add_option("--merge-threshold", a.merge_threshold,
+                  "skeleton granularity t_o: bones whose motion agrees above it merge "
+                  "(0.99 fine, 0.95, 0.90 coarse)")
+      ->capture_default_str();
+  cmd->add_option("--epochs", a.epochs, "E-steps of the joint solve (-1 = the default)");
+  cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,
+                "keep the coarse skeleton (no M-step between the E-steps)");
 }
 
 void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
@@ -215,6 +229,17 @@ int main(int argc, char** argv) {
   add_common(coarse, coarse_args, true);
   add_phase_options(coarse, coarse_args);
 
+  CommonArgs fine_args, all_args;
+  auto* fine = app.add_subcommand(
+      "fine", "the motion and fine-shape phase with skeleton learning (after coarse)");
+  add_common(fine, fine_args, true);
+  add_phase_options(fine, fine_args);
+  add_fine_options(fine, fine_args);
+  auto* reconstruct = app.add_subcommand("reconstruct", "all phases, from footage to the bundle");
+  add_common(reconstruct, all_args, true);
+  add_phase_options(reconstruct, all_args);
+  add_fine_options(reconstruct, all_args);
+
   std::string info_path;
   bool info_json = false;
   auto* info = app.add_subcommand("info", "describe a bundle or a cache entry");
@@ -238,6 +263,8 @@ int main(int argc, char** argv) {
   try {
     if (*preprocess) return run_preprocess(pre);
     if (*coarse) return run_phase(coarse_args, &s3o::run_coarse);
+    if (*fine) return run_phase(fine_args, &s3o::run_fine);
+    if (*reconstruct) return run_phase(all_args, &s3o::run_reconstruct);
     if (*info) return run_info(info_path, info_json);
   } catch (const s3o::Cancelled&) {
     std::cerr << "\ns3o: cancelled; nothing was written" << std::endl;

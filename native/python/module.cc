@@ -254,7 +254,8 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   };
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
-      "mesh_vertices", "symmetry", "fresh", "debug_pictures"};
+      "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
+      "learn_skeleton"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -271,6 +272,9 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.coarse.canonical.frame = get("canonical_frame", -1);
   o.coarse.mesh.target_vertices = get("mesh_vertices", 2000);
   o.coarse.lift.symmetry = get("symmetry", true);
+  o.skeleton_update.merge_threshold = get("merge_threshold", 0.95);
+  o.learn_skeleton = get("learn_skeleton", true);
+  if (get("epochs", -1) >= 0) o.fine.epochs = get("epochs", -1);
   o.reuse_cache = !get("fresh", false);
   o.debug_pictures = get("debug_pictures", true);
   o.out = out;
@@ -364,6 +368,13 @@ PYBIND11_MODULE(s3o_native, m) {
             "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
             "mesh_vertices, symmetry, fresh, debug_pictures. Returns a summary dict with\n"
             "'bundle', 'canonical_frame', 'canonical_iou', 'bones', 'phases', ...");
+
+  def_phase(m, "fine", &s3o::run_fine,
+            "The motion and fine-shape phase with skeleton learning (running the coarse\n"
+            "phase first unless cached). Settings as coarse() plus merge_threshold (t_o),\n"
+            "epochs, learn_skeleton.");
+  def_phase(m, "reconstruct", &s3o::run_reconstruct,
+            "All phases, footage to bundle; the same settings as fine().");
 
   m.def(
       "read_bundle",

@@ -18,7 +18,7 @@ def run(cli, *args):
 def test_help_on_every_subcommand(cli):
     top = run(cli, "--help")
     assert top.returncode == 0 and "preprocess" in top.stdout and "info" in top.stdout
-    for sub in ["preprocess", "coarse", "info"]:
+    for sub in ["preprocess", "coarse", "fine", "reconstruct", "info"]:
         r = run(cli, sub, "--help")
         assert r.returncode == 0 and "Usage" in r.stdout, sub
 
@@ -167,3 +167,54 @@ def test_coarse_bad_setting_is_exit_2(cli, clip, tmp_path):
             "--out", tmp_path / "b", "--canonical-frame", 99)
     expect_clear_error(r, "99")
     assert not (tmp_path / "b").exists()
+
+
+def evaluate(bundle, data):
+    from conftest import ROOT
+    r = subprocess.run([str(ROOT / "scripts" / "evaluate"), str(bundle), str(data), "--json"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_reconstruct_on_dog_follows_the_subject(cli, davis, tmp_path):
+    """All phases on DAVIS dog: a valid rig bundle that covers the masks and moves with the
+    keypoints far better than no motion (12.9), with the debug pictures of every phase."""
+    dog = davis("dog")
+    r = run(cli, "reconstruct", "--footage", dog / "frames", "--masks", dog / "masks", "--cache",
+            tmp_path / "cache", "--out", tmp_path / "bundle", "--json", "--threads", 2)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert {"preprocess_s", "coarse_s", "fine_s"} <= set(s["phases"])
+    assert s["mean_iou"] > 0.8
+    check_bundle(tmp_path / "bundle")
+    debug = {p.name for p in (tmp_path / "bundle" / "debug").iterdir()}
+    assert {"skeleton2d.png", "coarse_overlay.png"} <= debug
+    assert any(n.startswith("fine_") for n in debug)
+    assert any(n.startswith("skeleton_bones_") for n in debug)
+    scores = evaluate(tmp_path / "bundle", dog)
+    assert scores["mIoU"] > 0.8
+    assert scores["PCK-T"] > 40
+
+
+def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
+    frames, masks = clip
+    r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", tmp_path / "b", "--json", "--epochs", 1)
+    assert r.returncode == 0, r.stderr
+    check_bundle(tmp_path / "b")
+    # Ctrl-C during the fine phase: exit 130, no bundle replaced or half-written
+    import signal
+    import time
+    proc = subprocess.Popen([cli, "fine", "--footage", str(frames), "--masks", str(masks), "--cache",
+                             str(tmp_path / "cache2"), "--out", str(tmp_path / "c")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the interrupt arrived")
+    assert proc.returncode == 130, err
+    assert "cancelled" in err
+    assert not (tmp_path / "c").exists()
+    assert not [p for p in tmp_path.iterdir() if ".partial" in p.name]

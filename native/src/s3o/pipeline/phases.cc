@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
@@ -12,6 +13,7 @@
 #include "s3o/core/threads.h"
 #include "s3o/pipeline/pictures.h"
 #include "s3o/render/silhouette.h"
+#include "s3o/skeleton_update/skeleton_update.h"
 #include "s3o/source_hash.h"
 
 namespace fs = std::filesystem;
@@ -34,39 +36,13 @@ std::string stage_entry(const Preprocessed& pre, const std::string& phase, const
   return resolve_cache_dir(cache_dir) + "/" + phase + "-" + key;
 }
 
-// Mask area and centroid (working pixels, corner convention); area 0 for an empty mask.
-void area_centroid(const cv::Mat& mask, double* area, Eigen::Vector2d* centroid) {
-  const cv::Moments m = cv::moments(mask, true);
-  *area = m.m00;
-  *centroid = m.m00 > 0 ? Eigen::Vector2d(m.m10 / m.m00 + 0.5, m.m01 / m.m00 + 0.5)
-                        : Eigen::Vector2d::Zero();
-}
-
-// The coarse model from the coarse shape: Gaussian-bone skin weights, the camera guess
-// as one clip camera, the canonical frame's root pose, every other frame aligned to its
-// own mask.
-ArticulatedModel model_from_shape(const CoarseShape& shape, const Footage& footage,
-                                  const SkinningOptions& skinning) {
-  ArticulatedModel m;
-  m.vertices = shape.V;
-  m.faces = shape.F;
-  m.skeleton = shape.lifted.skeleton;
-  m.symmetric_bones = shape.lifted.symmetric_bones;
-  m.gaussians = gaussian_bones_from_skeleton(m.skeleton, skinning);
-  m.weights = skinning_weights(m.vertices, m.gaussians, skinning);
-  const CameraGuess& guess = shape.lifted.camera;
-  m.camera.fx = guess.K(0, 0);
-  m.camera.fy = guess.K(1, 1);
-  m.camera.cx = guess.K(0, 2);
-  m.camera.cy = guess.K(1, 2);
-  m.camera.width = footage.working_size.width;
-  m.camera.height = footage.working_size.height;
-  m.canonical_frame = shape.canonical_frame;
-  // A pinhole cannot tell s R x + t from R x + t / s (kinematics.h root_pose).
-  const double s = guess.scale > 0 ? guess.scale : 1.0;
-  const FramePose canonical = root_pose(guess.R, guess.t / s, m.skeleton.size());
-  m.poses.assign(footage.num_frames(), canonical);
-  return m;
+// Copies the debug pictures of a phase's cache entry into the bundle's debug/ folder.
+void copy_pictures(const std::string& entry, const std::string& folder) {
+  if (!is_directory(entry + "/debug")) return;
+  fs::create_directories(folder + "/debug");
+  for (const auto& f : list_files(entry + "/debug"))
+    fs::copy_file(f, folder + "/debug/" + fs::path(f).filename().string(),
+                  fs::copy_options::overwrite_existing);
 }
 
 }  // namespace
@@ -74,11 +50,17 @@ ArticulatedModel model_from_shape(const CoarseShape& shape, const Footage& foota
 void PhaseOptions::Check() const {
   preprocess.Check();
   coarse.Check();
+  coarse_fit.Check();
   skinning.Check();
+  fine.Check();
+  skeleton_update.Check();
   require(!out.empty(), "no output folder was given (--out)");
 }
 
-json phase_settings(const PhaseOptions& o) {
+namespace {
+
+// What the coarse result depends on beyond the preprocessed inputs and the build.
+json coarse_settings(const PhaseOptions& o) {
   const PreprocessOptions& p = o.preprocess;
   return {{"working_size", p.footage.working_size},
           {"fps", p.footage.fps ? json(*p.footage.fps) : json(nullptr)},
@@ -91,42 +73,20 @@ json phase_settings(const PhaseOptions& o) {
           {"version", S3O_VERSION}};
 }
 
-FramePose align_root_to_mask(const ArticulatedModel& model, const FramePose& pose,
-                             const cv::Mat& mask) {
-  double mask_area;
-  Eigen::Vector2d mask_centre;
-  area_centroid(mask, &mask_area, &mask_centre);
-  if (mask_area <= 0) return pose;
-  ArticulatedModel m = model;
-  m.poses = {pose};
-  FramePose& p = m.poses[0];
-  cv::Mat sil;
-  // Depth first (the apparent area goes as 1 / z^2), then the image-plane shift at the
-  // new depth; twice, since each changes the other a little.
-  for (int round = 0; round < 2; ++round) {
-    const Eigen::MatrixXd V = posed_vertices(m, 0);
-    render_silhouette(V, m.faces, m.camera, &sil);
-    double area;
-    Eigen::Vector2d centre;
-    area_centroid(sil, &area, &centre);
-    if (area <= 0) return pose;  // the model is out of view: keep what we had
-    const double z = V.col(2).mean();
-    if (!(z > 0)) return pose;
-    const double z_new = z * std::sqrt(area / mask_area);
-    // Moving along the ray through the centroid keeps it in place while the depth changes.
-    const Eigen::Vector3d ray((centre.x() - m.camera.cx) / m.camera.fx,
-                              (centre.y() - m.camera.cy) / m.camera.fy, 1.0);
-    p.translation += ray * (z_new - z);
-    const Eigen::Vector2d shift = mask_centre - centre;
-    p.translation.x() += shift.x() * z_new / m.camera.fx;
-    p.translation.y() += shift.y() * z_new / m.camera.fy;
-  }
-  return p;
+}  // namespace
+
+json phase_settings(const PhaseOptions& o) {
+  json s = coarse_settings(o);
+  s["epochs"] = o.fine.epochs;
+  s["learn_skeleton"] = o.learn_skeleton;
+  s["merge_threshold"] = o.skeleton_update.merge_threshold;
+  s["upsample_epoch"] = o.upsample_epoch;
+  return s;
 }
 
 ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& options,
                               const Progress& progress, std::string* entry_out, bool* from_cache) {
-  const json settings = phase_settings(options);
+  const json settings = coarse_settings(options);
   const std::string entry = stage_entry(pre, "coarse", settings, options.preprocess.cache_dir);
   if (entry_out) *entry_out = entry;
   if (from_cache) *from_cache = false;
@@ -144,16 +104,13 @@ ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& optio
   }
   const auto t0 = std::chrono::steady_clock::now();
   const Footage& footage = pre.footage;
-  CoarseShape shape = build_coarse_shape(footage, options.coarse, progress.sub(0, 0.6));
-  ArticulatedModel model = model_from_shape(shape, footage, options.skinning);
+  CoarseShape shape = build_coarse_shape(footage, options.coarse, progress.sub(0, 0.4));
+  ArticulatedModel model = coarse_model_from_shape(shape, footage, options.skinning);
+  CoarseFitOptions fit = options.coarse_fit;
+  use_coarse_parts(shape, &fit);
+  fit.threads = options.preprocess.threads;
+  model = fit_coarse_model(model, footage, pre.flow, fit, progress.sub(0.4, 0.95));
   const int c = model.canonical_frame;
-  progress.report("coarse", 0.8, "root pose of every frame");
-  // Outwards from the canonical frame, each frame starting from its neighbour's pose.
-  model.poses[c] = align_root_to_mask(model, model.poses[c], footage.masks[c]);
-  for (int t = c + 1; t < footage.num_frames(); ++t)
-    model.poses[t] = align_root_to_mask(model, model.poses[t - 1], footage.masks[t]);
-  for (int t = c - 1; t >= 0; --t)
-    model.poses[t] = align_root_to_mask(model, model.poses[t + 1], footage.masks[t]);
   progress.check();
 
   json info = {{"canonical_frame", c},
@@ -198,11 +155,7 @@ PhaseResult run_coarse(const PhaseOptions& options, const Progress& progress) {
   Bundle bundle = make_bundle(model, pre.footage, phases, phase_settings(options));
   progress.report("coarse", 0.97, "writing the bundle");
   write_bundle(options.out, bundle, [&](const std::string& folder) {
-    if (!options.debug_pictures) return;
-    fs::create_directories(folder + "/debug");
-    for (const auto& name : {"skeleton2d.png", "coarse_overlay.png"})
-      if (is_regular_file(entry + "/debug/" + name))
-        fs::copy_file(entry + "/debug/" + name, folder + "/debug/" + name);
+    if (options.debug_pictures) copy_pictures(entry, folder);
   });
   PhaseResult r;
   r.bundle = fs::absolute(options.out).lexically_normal().string();
@@ -214,6 +167,143 @@ PhaseResult run_coarse(const PhaseOptions& options, const Progress& progress) {
   r.summary["seconds"] = seconds_since(t0);
   progress.report("coarse", 1, "wrote " + r.bundle);
   return r;
+}
+
+namespace {
+
+// Frames for debug pictures: the canonical frame and five spread over the clip.
+std::vector<int> picture_frames(int T, int canonical) {
+  std::vector<int> frames = {canonical};
+  for (int k = 0; k < 5; ++k) {
+    const int t = T > 1 ? static_cast<int>(std::lround(k * (T - 1) / 4.0)) : 0;
+    if (std::find(frames.begin(), frames.end(), t) == frames.end()) frames.push_back(t);
+  }
+  std::sort(frames.begin(), frames.end());
+  return frames;
+}
+
+// The fine model, from the cache when it holds one for these inputs, settings and build.
+ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coarse,
+                            const std::string& coarse_entry, const PhaseOptions& options,
+                            const Progress& progress, std::string* entry_out, bool* from_cache) {
+  json settings = phase_settings(options);
+  settings["coarse_entry"] = fs::path(coarse_entry).filename().string();
+  const std::string entry = stage_entry(pre, "fine", settings, options.preprocess.cache_dir);
+  *entry_out = entry;
+  *from_cache = false;
+  if (options.reuse_cache && is_regular_file(entry + "/model.json") &&
+      is_regular_file(entry + "/fine.json")) {
+    try {
+      ArticulatedModel m = load_model(entry);
+      if (m.num_frames() == pre.footage.num_frames()) {
+        *from_cache = true;
+        progress.report("fine", 1, "reused the cached reconstruction");
+        return m;
+      }
+    } catch (const InputError&) {
+      // damaged: computed again below
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const Footage& footage = pre.footage;
+  FineOptions fine = options.fine;
+  fine.threads = options.preprocess.threads;
+  auto last_update = std::make_shared<SkeletonUpdateResult>();
+  int updates = 0;
+  if (options.learn_skeleton) {
+    SkeletonUpdateOptions su = options.skeleton_update;
+    su.debug_frames = picture_frames(footage.num_frames(), coarse.canonical_frame);
+    auto hook = skeleton_update_hook(footage, pre.flow, su, options.upsample_epoch, last_update,
+                                     progress);
+    fine.skeleton_update = [hook, &updates](ArticulatedModel& m, int epoch) {
+      ++updates;
+      return hook(m, epoch);
+    };
+  }
+  FineReport report;
+  ArticulatedModel model = fit_motion_and_shape(coarse, footage, pre.flow, fine, progress, &report);
+
+  std::vector<double> ious(footage.num_frames());
+  for (int t = 0; t < footage.num_frames(); ++t) ious[t] = silhouette_iou(model, t, footage.masks[t]);
+  double mean_iou = 0;
+  for (double v : ious) mean_iou += v / std::max<size_t>(1, ious.size());
+  json info = {{"bones", model.skeleton.size()},
+               {"bones_coarse", coarse.skeleton.size()},
+               {"vertices", model.num_vertices()},
+               {"focal", model.camera.fx},
+               {"mean_iou", mean_iou},
+               {"min_iou", *std::min_element(ious.begin(), ious.end())},
+               {"tracking_s", report.tracking_seconds},
+               {"joint_s", report.joint_seconds},
+               {"render_s", report.render_seconds},
+               {"build_s", report.build_seconds},
+               {"solve_s", report.solve_seconds},
+               {"hypotheses_tried", report.hypotheses_tried},
+               {"hypotheses_taken", report.hypotheses_taken},
+               {"skeleton_updates", updates},
+               {"skeleton_changes", report.skeleton_changes},
+               {"resamplings", report.resamplings},
+               {"seconds", seconds_since(t0)}};
+  if (updates > 0) info["last_skeleton_update"] = last_update->summary();
+
+  AtomicFolder folder(entry);
+  save_model(folder.path(), model);
+  fs::create_directories(folder.file("debug"));
+  for (int t : picture_frames(footage.num_frames(), model.canonical_frame)) {
+    char name[64], caption[96];
+    std::snprintf(name, sizeof name, "debug/fine_%05d.png", t);
+    std::snprintf(caption, sizeof caption, "frame %d, IoU %.3f", t, ious[t]);
+    cv::imwrite(folder.file(name), draw_model_overlay(model, t, footage.frames[t], footage.masks[t], caption));
+  }
+  for (const DebugPicture& p : last_update->pictures)
+    cv::imwrite(folder.file("debug/" + p.name), p.image);
+  write_text_atomic(folder.file("fine.json"), info.dump(1));
+  folder.commit();
+  progress.report("fine", 1, "reconstruction ready");
+  return model;
+}
+
+}  // namespace
+
+PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
+  options.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  set_thread_count(options.preprocess.threads);
+  const Preprocessed pre = preprocess(options.preprocess, progress);
+  auto t1 = std::chrono::steady_clock::now();
+  std::string coarse_entry, fine_entry;
+  bool coarse_cached = false, fine_cached = false;
+  const ArticulatedModel coarse = coarse_model(pre, options, progress, &coarse_entry, &coarse_cached);
+  const double coarse_s = seconds_since(t1);
+  t1 = std::chrono::steady_clock::now();
+  const ArticulatedModel model =
+      fine_model(pre, coarse, coarse_entry, options, progress.sub(0, 0.97), &fine_entry, &fine_cached);
+  const double fine_s = seconds_since(t1);
+
+  const json phases = {{"preprocess_s", pre.seconds}, {"coarse_s", coarse_s}, {"fine_s", fine_s}};
+  Bundle bundle = make_bundle(model, pre.footage, phases, phase_settings(options));
+  progress.report("fine", 0.98, "writing the bundle");
+  write_bundle(options.out, bundle, [&](const std::string& folder) {
+    if (!options.debug_pictures) return;
+    copy_pictures(coarse_entry, folder);
+    copy_pictures(fine_entry, folder);
+  });
+  PhaseResult r;
+  r.bundle = fs::absolute(options.out).lexically_normal().string();
+  r.summary = json::parse(read_text(fine_entry + "/fine.json"));
+  r.summary["coarse"] = json::parse(read_text(coarse_entry + "/coarse.json"));
+  r.summary["canonical_frame"] = model.canonical_frame;
+  r.summary["bundle"] = r.bundle;
+  r.summary["frames"] = model.num_frames();
+  r.summary["from_cache"] = fine_cached;
+  r.summary["phases"] = phases;
+  r.summary["seconds"] = seconds_since(t0);
+  progress.report("fine", 1, "wrote " + r.bundle);
+  return r;
+}
+
+PhaseResult run_reconstruct(const PhaseOptions& options, const Progress& progress) {
+  return run_fine(options, progress);
 }
 
 }  // namespace s3o

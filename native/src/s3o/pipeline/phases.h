@@ -4,6 +4,9 @@
 //
 //   run_coarse:  preprocess -> coarse shape (2D skeletons, canonical frame, lifted
 //                skeleton, coarse mesh) -> coarse fit -> per-frame root poses
+//   run_fine:    ... coarse -> motion and fine shape (tracking, then E-steps of the joint
+//                solve alternating with the skeleton update, the M-step)
+//   run_reconstruct: all phases (the same as run_fine, named for the user)
 #pragma once
 
 #include <string>
@@ -11,7 +14,10 @@
 #include <nlohmann/json.hpp>
 
 #include "s3o/articulation/skinning.h"
+#include "s3o/coarse/coarse_fit.h"
 #include "s3o/coarse/coarse_shape.h"
+#include "s3o/fine/motion_and_shape.h"
+#include "s3o/skeleton_update/skeleton_update_options.h"
 #include "s3o/core/progress.h"
 #include "s3o/pipeline/model.h"
 #include "s3o/pipeline/preprocess.h"
@@ -21,7 +27,14 @@ namespace s3o {
 struct PhaseOptions {
   PreprocessOptions preprocess;  // footage, masks, working size, flow, cache folder, threads
   CoarseOptions coarse;          // 2D skeleton, canonical frame, lifting, coarse mesh
+  CoarseFitOptions coarse_fit;   // the coarse fit to the canonical frame and neighbours
   SkinningOptions skinning;      // Gaussian bones
+  FineOptions fine;              // motion and fine shape (its skeleton_update hook is set here)
+  SkeletonUpdateOptions skeleton_update;  // the M-step, t_o = skeleton_update.merge_threshold
+  bool learn_skeleton = true;    // run the M-step between the fine phase's E-steps
+  // Algorithm 1's e1: the epoch of the skeleton's upsampling (< 0: the M-step as given
+  // at every epoch).
+  int upsample_epoch = -1;
   std::string out;               // the bundle folder to write
   bool reuse_cache = true;       // false: recompute phase results even when cached
   bool debug_pictures = true;    // write debug/ pictures into the bundle
@@ -38,6 +51,11 @@ struct PhaseResult {
 // per-frame root pose it has, and `canonical_frame` in reconstruction.json.
 PhaseResult run_coarse(const PhaseOptions& options, const Progress& progress = {});
 
+// The motion and fine-shape phase (with the skeleton update between its E-steps); its
+// bundle is the reconstruction.
+PhaseResult run_fine(const PhaseOptions& options, const Progress& progress = {});
+PhaseResult run_reconstruct(const PhaseOptions& options, const Progress& progress = {});
+
 // The settings of a run as recorded in the bundle (and keying the cache).
 nlohmann::json phase_settings(const PhaseOptions& options);
 
@@ -47,10 +65,5 @@ ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& optio
                               const Progress& progress, std::string* entry = nullptr,
                               bool* from_cache = nullptr);
 
-// Moves the root of `pose` (depth, then image-plane translation) so that the model's
-// silhouette in `mask`'s frame has the mask's area and centroid. Returns the new pose;
-// `pose` itself when the model or the mask is empty.
-FramePose align_root_to_mask(const ArticulatedModel& model, const FramePose& pose,
-                             const cv::Mat& mask);
 
 }  // namespace s3o

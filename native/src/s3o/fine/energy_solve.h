@@ -1,0 +1,189 @@
+// One ICP-style solve of the reconstruction energy (paper appendix "Losses and
+// Regularization", with the point terms of energies/): the posed model is rendered in
+// every frame taking part, the silhouette correspondences (outline vertices, uncovered
+// mask pixels), the visibility matrix and the flow vertices are found on that render, and
+// one Ceres solve moves what the request lets move (the motion of chosen frames, the
+// canonical shape, the focal length). The controllers (coarse fit, tracking, the joint
+// solve) call it round after round, so that correspondences are re-found between solves.
+//
+// Terms (each weighted, so that they compare in pixels: canonical-unit terms are scaled
+// by the pixels one canonical unit spans in the canonical frame):
+// - silhouette outside (mesh -> mask) on outline vertices; silhouette coverage (mask ->
+//   mesh, point-to-line) on uncovered mask boundary pixels;
+// - optical flow forward (t -> t + 1, vertices visible in t) and backward (t + 1 -> t,
+//   visible in t + 1), on reliable pixels inside the mask, robust loss;
+// - part silhouettes (coarse fit): a visible vertex dominated by bone b lies inside
+//   part region b;
+// - dynamic rigidity (eq. 3) between consecutive frames; temporal smoothness of the
+//   motion (second order for every block, first order for the bones);
+// - on the shape: Laplacian (of the shape, as the paper, or of its displacement from a
+//   reference), symmetry (fine/shape_symmetry.h: about z = 0, limbs onto their mirror
+//   partners), a weak displacement prior;
+// - a prior on the focal length.
+// Frames whose mask is not usable get no silhouette terms; vertices behind the camera get
+// no residual; every division is guarded.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "s3o/articulation/kinematics.h"
+#include "s3o/articulation/skeleton.h"
+#include "s3o/articulation/skinning.h"
+#include "s3o/articulation/vertex_posing.h"
+#include "s3o/energies/robust_loss.h"
+#include "s3o/fine/observations.h"
+#include "s3o/fine/shape_symmetry.h"
+#include "s3o/fine/solve_monitor.h"
+#include "s3o/pipeline/model.h"
+#include "s3o/render/camera.h"
+#include "s3o/render/ray_scene.h"
+
+namespace s3o {
+
+// The parameters a fit moves, in the layout Ceres takes (every vertex and pose block at a
+// stable address), and what is derived from the mesh and the skin.
+struct FitState {
+  RowMatrixX3d vertices;        // N x 3 canonical; vertex n's block is data() + 3 n
+  RowMatrixX3d reference;       // N x 3, what the displacement terms compare with
+  Eigen::MatrixXi faces;        // M x 3
+  Skeleton skeleton;            // B bones
+  std::vector<std::array<int, 2>> symmetric_bones;
+  GaussianBones gaussians;      // B
+  Eigen::MatrixXd weights;      // N x B
+  std::vector<FramePose> poses;  // T; never resized while a solve holds their blocks
+  double focal = 0;             // fx, working pixels (fy = aspect fx)
+  double focal_prior = 0;       // the prior's centre
+  PinholeCamera camera;         // size, principal point, aspect; fx, fy follow `focal`
+  int canonical_frame = 0;
+
+  // Derived by refresh() from faces, weights and the skeleton.
+  std::vector<VertexPosing> posings;       // N
+  Eigen::MatrixXi edges;                   // E x 2 mesh edges
+  Eigen::VectorXd rigidity;                // E, R_ij of eq. 3
+  std::vector<std::vector<int>> neighbors;  // N
+  std::vector<int> dominant;               // N, the bone of largest weight
+  RowMatrixX3d reference_laplacian;        // N x 3, L(reference)
+  std::vector<AffineMap> symmetry_maps;    // B, fine/shape_symmetry.h
+  std::vector<int> partner;                // B, the mirror partner of each bone
+
+  int num_frames() const { return static_cast<int>(poses.size()); }
+  int num_vertices() const { return static_cast<int>(vertices.rows()); }
+  PinholeCamera current_camera() const;  // camera with fx = focal, fy = aspect focal
+  Eigen::MatrixXd posed(int t) const;    // N x 3 camera space of frame t
+  // Pixels one canonical unit spans at the canonical frame's root depth (>= 1e-9).
+  double pixels_per_unit() const;
+  // Rebuilds the derived members (after the mesh, the weights or the skeleton changed);
+  // lambda: the rigidity's stabiliser (eq. 3).
+  void refresh(double rigidity_lambda = 0.1);
+};
+
+// The state of a model (refreshed; reference = the model's vertices, focal prior = its
+// focal length) and back. Throws Error for an inconsistent model.
+FitState make_fit_state(const ArticulatedModel& model, double rigidity_lambda = 0.1);
+void store_fit_state(const FitState& state, ArticulatedModel* model);
+
+// The posed model of one frame as the solve sees it.
+struct FrameRender {
+  Eigen::MatrixXd posed;          // N x 3 camera space
+  Eigen::MatrixXd uv;             // N x 2 (-1, -1 behind the camera)
+  std::vector<uint8_t> in_front;  // N
+  cv::Mat silhouette;             // CV_8UC1 0 / 255
+  std::vector<int> outline;       // outline vertices
+  std::vector<uint8_t> visible;   // N, the visibility matrix; empty unless asked for
+};
+
+FrameRender render_frame(const FitState& state, int t, bool visibility,
+                         const std::shared_ptr<const RayDevice>& device = nullptr);
+
+// |a and b| / |a or b| of two masks (nonzero = inside); 1 when both are empty.
+double silhouette_iou(const cv::Mat& a, const cv::Mat& b);
+
+// The part silhouettes of one frame: a distance field per bone (null: the bone has no
+// part region there).
+struct PartObservation {
+  int frame = -1;
+  std::vector<std::shared_ptr<const DistanceField>> fields;  // B
+};
+
+// labels: CV_32SC1 (0 background, other values part ids) of frame `frame`; bone_part: B
+// entries, the part id of each bone (<= 0: none). Parts smaller than min_pixels are left
+// out. Throws InputError for a labels image of another type.
+PartObservation make_part_observation(const cv::Mat& labels, const std::vector<int>& bone_part,
+                                      int frame, int min_pixels = 20);
+
+struct EnergyOptions {
+  // Data terms (pixels).
+  double outside = 1.0;
+  double coverage = 1.0;
+  double coverage_tangent = 0.1;
+  double flow = 2.0;
+  double part = 0.5;
+  bool flow_inside_mask_only = true;  // flow residuals only where the vertex projects inside the mask
+  // Regularisers (per canonical unit, scaled to pixels; per radian for rotations).
+  double rigidity = 0.5;
+  double rigidity_lambda = 0.1;
+  double laplacian = 0.5;
+  bool laplacian_of_displacement = false;  // false: the paper's L_shape on the shape itself
+  double symmetry = 0.5;
+  double symmetry_max_distance = 0.05;  // fraction of the mesh's extent
+  double displacement = 0.0;
+  double smooth_translation = 2.0;  // acceleration of the root translation
+  double smooth_rotation = 20.0;    // acceleration of every rotation (pixels per radian)
+  double bone_velocity = 2.0;       // velocity of the bone rotations (pixels per radian)
+  double focal_prior = 100.0;       // residual weight * relative focal change
+  LossOptions silhouette_loss{"huber", 8.0};
+  LossOptions flow_loss{"cauchy", 2.0};
+  LossOptions rigidity_loss{"soft_l1", 1.0};
+  // Subsampling (every k-th item; the offset turns with the frame and the round).
+  int outside_stride = 1;
+  int coverage_stride = 2;
+  int flow_stride = 3;
+  int rigidity_stride = 6;
+  int part_stride = 2;
+  int shape_stride = 1;  // Laplacian, symmetry, displacement
+
+  void Check() const;  // throws InputError naming the setting
+};
+
+enum class FrameMotion : uint8_t { kFixed = 0, kRoot = 1, kFull = 2 };
+
+struct SolveRequest {
+  std::vector<int> frames;          // frames whose terms enter (ascending, distinct)
+  std::vector<FrameMotion> motion;  // T entries (or empty: all kFull)
+  // T entries (or empty: all 1): a factor on the silhouette, part and flow terms of each
+  // frame (a pair's flow takes the smaller of its two frames').
+  std::vector<double> frame_weight;
+  bool move_shape = false;
+  bool move_focal = false;
+  bool flow = true;                 // flow terms between consecutive requested frames
+  bool rigidity = true;
+  bool smoothness = true;
+  const PartObservation* parts = nullptr;
+  int offset = 0;                   // subsampling offset (e.g. the round)
+  int max_iterations = 10;
+  int threads = 1;
+};
+
+struct SolveReport {
+  double initial_cost = 0, final_cost = 0;
+  int residual_blocks = 0;
+  int iterations = 0;
+  bool solved = false;  // false when there was nothing to solve
+  // Wall time of the renders and correspondences, of building the problem, of Ceres.
+  double render_seconds = 0, build_seconds = 0, solve_seconds = 0;
+};
+
+// One solve (see the top of the file). `clock` (may be null) gets progress between begin
+// and end and aborts the solve on cancel (then Cancelled is thrown). Throws InputError for
+// a request that does not fit the state.
+SolveReport solve_energy(FitState& state, const Observations& observations,
+                         const EnergyOptions& options, const SolveRequest& request,
+                         ProgressClock* clock = nullptr, double begin = 0, double end = 1,
+                         const std::shared_ptr<const RayDevice>& device = nullptr);
+
+}  // namespace s3o

@@ -1,0 +1,115 @@
+#include "s3o/fine/energy_solve.h"
+
+#include <gtest/gtest.h>
+
+#include "s3o/core/error.h"
+#include "s3o/fine/observations.h"
+#include "s3o/fine/test_scenes.h"
+
+namespace s3o {
+namespace {
+
+using testing::quadruped_model;
+using testing::render_footage;
+
+// The truth moves sideways between two frames; the start has frame 1 where frame 0 is.
+// The flow alone (no silhouettes) must carry it across; the silhouettes alone too.
+TEST(FineEnergySolve, FlowAndSilhouettesEachRecoverATranslation) {
+  ArticulatedModel truth = quadruped_model(2);
+  truth.poses[1].translation += Eigen::Vector3d(0.04, 0.02, 0);
+  const Footage footage = render_footage(truth);
+  const Observations obs = make_observations(footage, testing::exact_flow(truth));
+  for (int mode = 0; mode < 2; ++mode) {
+    FitState state = make_fit_state(truth);
+    state.poses[1] = state.poses[0];
+    EnergyOptions e;
+    if (mode == 0) e.outside = e.coverage = 0;  // flow only
+    else e.flow = 0;                            // silhouettes only
+    SolveRequest request;
+    request.frames = {0, 1};
+    request.motion = {FrameMotion::kFixed, FrameMotion::kRoot};
+    for (int round = 0; round < 3; ++round) {
+      request.offset = round;
+      const SolveReport r = solve_energy(state, obs, e, request);
+      EXPECT_TRUE(r.solved);
+      EXPECT_GT(r.residual_blocks, 0);
+      EXPECT_LE(r.final_cost, r.initial_cost);
+    }
+    EXPECT_LT((state.poses[1].translation - truth.poses[1].translation).norm(), 0.004) << "mode " << mode;
+    EXPECT_EQ(state.poses[0].translation, truth.poses[0].translation);  // held
+  }
+}
+
+TEST(FineEnergySolve, FocalLengthStaysNearItsPriorAndShapeMovesOnlyWhenAsked) {
+  const ArticulatedModel truth = quadruped_model(1);
+  const Footage footage = render_footage(truth);
+  const Observations obs = make_observations(footage, Flow{});
+  FitState state = make_fit_state(truth);
+  state.vertices *= 1.05;  // a little too big
+  const RowMatrixX3d start = state.vertices;
+  SolveRequest request;
+  request.frames = {0};
+  request.motion = {FrameMotion::kFixed};
+  request.move_focal = true;
+  solve_energy(state, obs, EnergyOptions(), request);
+  EXPECT_EQ(state.vertices, start);
+  EXPECT_LT(state.focal, truth.camera.fx);          // shrinks the image
+  EXPECT_GT(state.focal, 0.8 * truth.camera.fx);    // but the prior holds it
+  request.move_focal = false;
+  request.move_shape = true;
+  const double focal = state.focal;
+  solve_energy(state, obs, EnergyOptions(), request);
+  EXPECT_EQ(state.focal, focal);
+  EXPECT_NE(state.vertices, start);
+}
+
+TEST(FineEnergySolve, UnusableFramesAndEmptyRequests) {
+  const ArticulatedModel truth = quadruped_model(2);
+  Footage footage = render_footage(truth);
+  footage.masks[1].setTo(0);
+  const Observations obs = make_observations(footage, Flow{});
+  EXPECT_TRUE(obs.frames[0].usable);
+  EXPECT_FALSE(obs.frames[1].usable);
+  FitState state = make_fit_state(truth);
+  SolveRequest request;
+  request.frames = {1};
+  const SolveReport r = solve_energy(state, obs, EnergyOptions(), request);
+  EXPECT_FALSE(r.solved);  // nothing to fit in frame 1 alone
+  EXPECT_EQ(r.residual_blocks, 0);
+  request.frames = {};
+  EXPECT_FALSE(solve_energy(state, obs, EnergyOptions(), request).solved);
+  request.frames = {2};
+  EXPECT_THROW(solve_energy(state, obs, EnergyOptions(), request), InputError);
+  request.frames = {0};
+  request.motion = {FrameMotion::kFull};
+  EXPECT_THROW(solve_energy(state, obs, EnergyOptions(), request), InputError);
+  request.motion.clear();
+  request.frame_weight = {1.0, -1.0};
+  EXPECT_THROW(solve_energy(state, obs, EnergyOptions(), request), InputError);
+  EnergyOptions bad;
+  bad.flow_stride = 0;
+  EXPECT_THROW(bad.Check(), InputError);
+}
+
+TEST(FineObservations, DegenerateMasksAndMismatchedFlow) {
+  const ArticulatedModel truth = quadruped_model(3);
+  Footage footage = render_footage(truth);
+  footage.masks[1].setTo(0);
+  footage.masks[2].setTo(0);
+  footage.masks[2].at<uint8_t>(10, 10) = 255;
+  const Flow flow = testing::exact_flow(truth);
+  const Observations obs = make_observations(footage, flow);
+  EXPECT_TRUE(obs.frames[0].usable && obs.frames[0].field);
+  EXPECT_FALSE(obs.frames[1].usable || obs.frames[1].field);
+  EXPECT_FALSE(obs.frames[2].usable);
+  EXPECT_EQ(obs.frames[2].area, 1);
+  EXPECT_TRUE(obs.has_flow(0) && obs.has_flow(1));
+  EXPECT_FALSE(obs.has_flow(2) || obs.has_flow(-1));
+  Flow shorter = flow;
+  shorter.forward.pop_back();
+  EXPECT_THROW(make_observations(footage, shorter), InputError);
+  EXPECT_EQ(make_observations(footage, Flow{}).pairs.size(), 0u);
+}
+
+}  // namespace
+}  // namespace s3o

@@ -1,0 +1,173 @@
+#include "s3o/fine/motion_and_shape.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "s3o/core/error.h"
+#include "s3o/core/threads.h"
+#include "s3o/fine/observations.h"
+
+namespace s3o {
+
+TrackingOptions FineOptions::default_tracking() {
+  TrackingOptions t;
+  t.energy = default_energy();
+  return t;
+}
+
+EnergyOptions FineOptions::default_energy() {
+  EnergyOptions e;
+  e.laplacian_of_displacement = true;
+  e.laplacian = 1.0;
+  e.symmetry = 0.3;
+  e.displacement = 0.01;
+  // The edges' rigidity couples the rotations of neighbouring bones only near the joints;
+  // a sixteenth of them per frame pair (turning with the frame) is plenty, and they were
+  // most of the residuals.
+  e.rigidity_stride = 16;
+  return e;
+}
+
+void FineOptions::Check() const {
+  tracking.Check();
+  require(epochs >= 1 && epochs <= 100, "fine.epochs must be between 1 and 100");
+  require(warmup_epochs >= 0 && warmup_epochs <= epochs, "fine.warmup_epochs must be between 0 and fine.epochs");
+  require(rounds >= 1 && rounds <= 100, "fine.rounds must be between 1 and 100");
+  require(motion_iterations >= 1 && motion_iterations <= 1000, "fine.motion_iterations must be between 1 and 1000");
+  require(shape_iterations >= 1 && shape_iterations <= 1000, "fine.shape_iterations must be between 1 and 1000");
+  require(resample_every >= 0, "fine.resample_every must be 0 (never) or more");
+  require(threads >= 0, "fine.threads must be 0 (all cores) or more");
+  resample.Check();
+  energy.Check();
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Footage& footage, const Flow& flow,
+                                      const FineOptions& options, const Progress& progress, FineReport* report_out) {
+  options.Check();
+  coarse.Check();
+  const int T = footage.num_frames();
+  if (coarse.num_frames() != T)
+    throw InputError("the coarse model has " + std::to_string(coarse.num_frames()) + " poses for " +
+                     std::to_string(T) + " frames");
+  if (coarse.camera.width != footage.working_size.width || coarse.camera.height != footage.working_size.height)
+    throw InputError("the coarse model's camera is not at the footage's working resolution");
+  FineReport report;
+  const int threads = resolve_threads(options.threads);
+  ProgressClock clock(progress, "fine");
+  clock.tick(0.0, "preparing the observations", true);
+  const Observations obs = make_observations(footage, flow);
+  const int c = coarse.canonical_frame;
+  if (!obs.frames[c].usable)
+    throw InputError("the mask of the canonical frame " + std::to_string(c) + " is empty or too small to fit to");
+  const double lambda = options.energy.rigidity_lambda;
+  FitState state = make_fit_state(coarse, lambda);
+  auto device = std::make_shared<const RayDevice>();
+
+  // 1. Initialisation: outwards from the canonical frame.
+  auto t0 = std::chrono::steady_clock::now();
+  for (int t = 0; t < T; ++t)
+    if (t != c) state.poses[t] = state.poses[c];
+  TrackingOptions tracking = options.tracking;
+  tracking.threads = threads;
+  const double tracked = 0.3;
+  const TrackingReport tr = track_frames(state, obs, c, c, tracking, &clock, 0.01, tracked, device);
+  report.hypotheses_tried = tr.hypotheses_tried;
+  report.hypotheses_taken = tr.hypotheses_taken;
+  report.tracking_seconds = seconds_since(t0);
+
+  // 2. The joint solve.
+  t0 = std::chrono::steady_clock::now();
+  std::vector<int> all(T);
+  for (int t = 0; t < T; ++t) all[t] = t;
+  const int steps = options.epochs * options.rounds;
+  int step = 0;
+  for (int epoch = 0; epoch < options.epochs; ++epoch) {
+    const bool shape = epoch >= options.warmup_epochs;
+    for (int round = 0; round < options.rounds; ++round, ++step) {
+      const double b = tracked + (1 - tracked) * step / steps;
+      const double e = tracked + (1 - tracked) * (step + 1) / steps;
+      const double mid = shape ? 0.5 * (b + e) : e;
+      const std::string what = "epoch " + std::to_string(epoch + 1) + " of " + std::to_string(options.epochs);
+      SolveRequest motion;
+      motion.frames = all;
+      motion.motion.assign(T, FrameMotion::kFull);
+      motion.move_focal = options.move_focal;
+      motion.offset = step;
+      motion.max_iterations = options.motion_iterations;
+      motion.threads = threads;
+      clock.tick(b, what + ": motion");
+      const SolveReport rm = solve_energy(state, obs, options.energy, motion, &clock, b, mid, device);
+      report.render_seconds += rm.render_seconds;
+      report.build_seconds += rm.build_seconds;
+      report.solve_seconds += rm.solve_seconds;
+      report.motion_residuals = rm.residual_blocks;
+      if (shape) {
+        SolveRequest s;
+        s.frames = all;
+        s.motion.assign(T, FrameMotion::kFixed);
+        s.move_shape = true;
+        s.offset = step;
+        s.max_iterations = options.shape_iterations;
+        s.threads = threads;
+        clock.tick(mid, what + ": shape");
+        const SolveReport rs = solve_energy(state, obs, options.energy, s, &clock, mid, e, device);
+        report.render_seconds += rs.render_seconds;
+        report.build_seconds += rs.build_seconds;
+        report.solve_seconds += rs.solve_seconds;
+        report.shape_residuals = rs.residual_blocks;
+      }
+    }
+    if (epoch + 1 == options.epochs) break;
+    // Even resampling.
+    if (shape && options.resample_every > 0 && (epoch + 1 - options.warmup_epochs) % options.resample_every == 0) {
+      ResampleOptions ro = options.resample;
+      if (ro.target_vertices == 0) ro.target_vertices = coarse.num_vertices();
+      try {
+        resample_state(state, ro, lambda);
+        ++report.resamplings;
+      } catch (const InputError&) {
+        // A mesh that folded into something CGAL cannot remesh keeps its vertices; the
+        // next resampling tries again.
+      }
+    }
+    // The M-step.
+    if (options.skeleton_update) {
+      ArticulatedModel model = coarse;
+      store_fit_state(state, &model);
+      if (options.skeleton_update(model, epoch)) {
+        model.Check();
+        const RowMatrixX3d reference = state.reference;
+        state = make_fit_state(model, lambda);
+        if (reference.rows() == state.num_vertices()) state.reference = reference, state.refresh(lambda);
+        ++report.skeleton_changes;
+      }
+    }
+  }
+  report.joint_seconds = seconds_since(t0);
+
+  ArticulatedModel out = coarse;
+  store_fit_state(state, &out);
+  out.Check();
+  int usable = 0;
+  double sum = 0;
+  for (int t = 0; t < T; ++t) {
+    if (!obs.frames[t].usable) continue;
+    sum += silhouette_iou(render_frame(state, t, false).silhouette, obs.frames[t].mask);
+    ++usable;
+  }
+  report.mean_iou = usable > 0 ? sum / usable : 0.0;
+  if (report_out) *report_out = report;
+  clock.tick(1.0, "mean IoU " + std::to_string(report.mean_iou), true);
+  return out;
+}
+
+}  // namespace s3o
