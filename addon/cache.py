@@ -42,9 +42,12 @@ def input_signature(path):
     return [path, None]
 
 
-def run_key(phase, footage, masks, settings, version):
+def run_key(phase, footage, masks, settings, version, masks_signature=None):
+    """masks_signature stands for the masks when they are made by an earlier step of the
+    same job (from a box), so the key is known before they exist."""
+    masks_sig = masks_signature if masks_signature is not None else input_signature(masks)
     blob = json.dumps({"phase": phase, "footage": input_signature(footage),
-                       "masks": input_signature(masks), "settings": settings,
+                       "masks": masks_sig, "settings": settings,
                        "native": version}, sort_keys=True, default=str)
     return hashlib.sha1(blob.encode("utf-8")).hexdigest()[:16]
 

@@ -2,9 +2,10 @@
 import os
 
 import bpy
-from bpy.props import EnumProperty, StringProperty
+from bpy.props import EnumProperty, FloatVectorProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
+from . import box as box_mod
 from . import bundle as bundle_mod
 from . import cache, export, footage, jobs, native, phases, props, rig
 
@@ -52,7 +53,7 @@ def make_job(context, target):
     s = context.scene.s3o
     return phases.make_job(st.module, target, bpy.path.abspath(s.footage),
                            bpy.path.abspath(s.masks), s.native_settings(), cache_root(context),
-                           offered=st.phases)
+                           offered=st.phases, box=s.box_or_none(), box_frame=s.box_frame)
 
 
 def _redraw(context):
@@ -95,6 +96,130 @@ class S3O_OT_import_footage(bpy.types.Operator):
         self.report({"INFO"}, f"Imported {clip.frame_duration} frames of {clip.size[0]}x"
                               f"{clip.size[1]} as {clip.name}.")
         return {"FINISHED"}
+
+
+def footage_size(context):
+    """The footage's (width, height) in pixels: the imported clip's, else the render size."""
+    s = context.scene.s3o
+    if s.clip is not None and s.clip.size[0] > 0:
+        return int(s.clip.size[0]), int(s.clip.size[1])
+    r = context.scene.render
+    return int(r.resolution_x), int(r.resolution_y)
+
+
+def camera_frame_rect(context, region, rv3d):
+    """(left, bottom, right, top) of the scene camera's frame in the region (ValueError)."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+    cam = context.scene.camera
+    if cam is None or cam.type != "CAMERA":
+        raise ValueError("The scene has no camera; import the footage first.")
+    if rv3d is None or rv3d.view_perspective != "CAMERA":
+        raise ValueError("Look through the camera (Numpad 0) to mark the subject over the footage.")
+    corners = [cam.matrix_world @ v for v in cam.data.view_frame(scene=context.scene)]
+    return box_mod.frame_rect([location_3d_to_region_2d(region, rv3d, c) for c in corners])
+
+
+class S3O_OT_mark_subject(bpy.types.Operator):
+    """Drag a rectangle around the subject over the camera view, on the current frame; the
+    masks are then made from it (right-click or Esc cancels)"""
+    bl_idname = "s3o.mark_subject"
+    bl_label = "Mark Subject"
+    bl_options = {"REGISTER", "UNDO"}
+
+    box: FloatVectorProperty(name="Box", size=4, default=(0.0, 0.0, 0.0, 0.0),
+                             description="x0, y0, x1, y1 in footage pixels (set by dragging)")
+    frame: IntProperty(name="Frame", default=-1, min=-1,
+                       description="Footage frame (0-based) of the box; -1: the current one")
+
+    _handle = None
+
+    def execute(self, context):
+        s = context.scene.s3o
+        try:
+            x0, y0, x1, y1 = phases.check_box(self.box)
+        except phases.PlanError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        w, h = footage_size(context)
+        if w > 0 and h > 0 and (x0 >= w or y0 >= h or x1 <= 0 or y1 <= 0):
+            self.report({"ERROR"}, f"The box lies outside the {w}x{h} footage.")
+            return {"CANCELLED"}
+        frame = self.frame if self.frame >= 0 else max(context.scene.frame_current
+                                                       - context.scene.frame_start, 0)
+        s.box, s.box_frame, s.mask_source = (x0, y0, x1, y1), frame, "BOX"
+        self.report({"INFO"}, f"Subject marked on frame {frame}: ({x0:.0f}, {y0:.0f}) to "
+                              f"({x1:.0f}, {y1:.0f}); the phases make the masks from it.")
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if context.area is None or context.area.type != "VIEW_3D":
+            self.report({"ERROR"}, "Mark the subject in a 3D view looking through the camera.")
+            return {"CANCELLED"}
+        region = next((r for r in context.area.regions if r.type == "WINDOW"), None)
+        try:
+            self._rect = camera_frame_rect(context, region, context.area.spaces.active.region_3d)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self._region, self._start, self._end = region, None, None
+        self._handle = bpy.types.SpaceView3D.draw_handler_add(self._draw, (), "WINDOW",
+                                                              "POST_PIXEL")
+        context.window_manager.modal_handler_add(self)
+        context.workspace.status_text_set("Drag a rectangle around the subject; Esc cancels.")
+        return {"RUNNING_MODAL"}
+
+    def _mouse(self, event):
+        return (event.mouse_x - self._region.x, event.mouse_y - self._region.y)
+
+    def modal(self, context, event):
+        context.area.tag_redraw()
+        if event.type in {"ESC", "RIGHTMOUSE"}:
+            self._end_modal(context)
+            return {"CANCELLED"}
+        if event.type == "LEFTMOUSE" and event.value == "PRESS":
+            # The view's matrices are those of its last redraw: measure the camera frame now,
+            # not at invoke, when a frame change may not have been drawn yet.
+            try:
+                self._rect = camera_frame_rect(context, self._region,
+                                               context.area.spaces.active.region_3d)
+            except ValueError as e:
+                self._end_modal(context)
+                self.report({"ERROR"}, str(e))
+                return {"CANCELLED"}
+            self._start = self._end = self._mouse(event)
+        elif event.type == "MOUSEMOVE" and self._start is not None:
+            self._end = self._mouse(event)
+        elif event.type == "LEFTMOUSE" and event.value == "RELEASE" and self._start is not None:
+            self._end_modal(context)
+            try:
+                self.box = box_mod.drag_to_box(self._start, self._mouse(event), self._rect,
+                                               footage_size(context))
+            except ValueError as e:
+                self.report({"ERROR"}, str(e))
+                return {"CANCELLED"}
+            self.frame = -1
+            return self.execute(context)
+        return {"RUNNING_MODAL"}
+
+    def _end_modal(self, context):
+        if self._handle is not None:
+            bpy.types.SpaceView3D.draw_handler_remove(self._handle, "WINDOW")
+            self._handle = None
+        context.workspace.status_text_set(None)
+        context.area.tag_redraw()
+
+    def _draw(self):
+        if self._start is None or self._end is None:
+            return
+        import gpu
+        from gpu_extras.batch import batch_for_shader
+        (xa, ya), (xb, yb) = self._start, self._end
+        shader = gpu.shader.from_builtin("2D_UNIFORM_COLOR")
+        batch = batch_for_shader(shader, "LINE_LOOP",
+                                 {"pos": [(xa, ya), (xb, ya), (xb, yb), (xa, yb)]})
+        shader.bind()
+        shader.uniform_float("color", (1.0, 0.8, 0.1, 1.0))
+        batch.draw(shader)
 
 
 class S3O_OT_run_phase(bpy.types.Operator):
@@ -246,9 +371,37 @@ class S3O_OT_build_rig(bpy.types.Operator):
                 self.report({"WARNING"}, f"{e} The rig is built without the footage.")
         r = rig.build(context, b, name=_rig_name(context, path), anchor=self.anchor, clip=clip)
         STATE.last_rig = r.name
+        hidden = hide_enclosing(context, r.mesh)
+        note = (f" Hid {', '.join(hidden)}, which enclosed it (it is still in the scene)."
+                if hidden else "")
         self.report({"INFO"}, f"Built {r.name}: {b.bone_count} bones, {b.frame_count} frames, "
-                              f"{len(b.vertices)} vertices in {r.seconds['total']:.2f} s.")
+                              f"{len(b.vertices)} vertices in {r.seconds['total']:.2f} s.{note}")
         return {"FINISHED"}
+
+
+def _world_box(ob):
+    from mathutils import Vector
+    pts = [ob.matrix_world @ Vector(c) for c in ob.bound_box]
+    return (tuple(min(p[i] for p in pts) for i in range(3)),
+            tuple(max(p[i] for p in pts) for i in range(3)))
+
+
+def hide_enclosing(context, mesh_ob):
+    """Hide (in the viewport, undoably) the other visible meshes whose bounding box holds the
+    whole rig, such as a new scene's default cube, which would hide the rig from every view.
+    Returns their names."""
+    if mesh_ob is None:
+        return []
+    (lo, hi) = _world_box(mesh_ob)
+    hidden = []
+    for ob in context.view_layer.objects:
+        if ob.type != "MESH" or ob.get(rig.PROP_ROLE) or not ob.visible_get():
+            continue
+        olo, ohi = _world_box(ob)
+        if all(olo[i] <= lo[i] and ohi[i] >= hi[i] for i in range(3)):
+            ob.hide_set(True)
+            hidden.append(ob.name)
+    return hidden
 
 
 class _ExportRig:
@@ -308,4 +461,4 @@ class S3O_OT_check_native(bpy.types.Operator):
 
 
 classes = (S3O_OT_import_footage, S3O_OT_run_phase, S3O_OT_cancel, S3O_OT_build_rig,
-           S3O_OT_export_glb, S3O_OT_export_fbx, S3O_OT_check_native)
+           S3O_OT_export_glb, S3O_OT_export_fbx, S3O_OT_check_native, S3O_OT_mark_subject)

@@ -8,6 +8,7 @@ import re
 from . import cache, jobs
 
 ORDER = ("preprocess", "coarse", "fine")
+MASKS_STEP = "masks"  # made from a box when the user gives one instead of mask files
 TARGETS = ("preprocess", "coarse", "fine", "all")
 
 # Settings the add-on shows beyond the documented keyword arguments, with the names the native
@@ -85,14 +86,29 @@ def settings_for(phase, settings):
     return {k: settings.get(k) for k in keys}
 
 
-def check_inputs(footage, masks):
+def check_inputs(footage, masks, box=None):
     if not footage:
         raise InputPlanError("Choose the footage (a video file or a folder of frames) first.")
-    if not masks:
-        raise InputPlanError("Choose the masks (a folder of mask images or a mask video) first.")
-    for what, p in (("footage", footage), ("masks", masks)):
+    if box is None and not masks:
+        raise InputPlanError("Choose the masks (a folder of mask images or a mask video) first, "
+                             "or mark the subject with a box.")
+    for what, p in (("footage", footage),) + ((("masks", masks),) if box is None else ()):
         if not os.path.exists(p):
             raise InputPlanError(f"The {what} {p} does not exist.")
+    if box is not None:
+        check_box(box)
+
+
+def check_box(box):
+    """A box (x0, y0, x1, y1) in original pixels must enclose something."""
+    try:
+        x0, y0, x1, y1 = (float(v) for v in box)
+    except (TypeError, ValueError):
+        raise InputPlanError("The box must be four numbers x0, y0, x1, y1 in pixels.") from None
+    if not (x1 > x0 + 1 and y1 > y0 + 1):
+        raise InputPlanError(f"The box ({x0:.0f}, {y0:.0f}) to ({x1:.0f}, {y1:.0f}) covers nothing; "
+                             "drag a rectangle around the subject.")
+    return x0, y0, x1, y1
 
 
 def input_path(path):
@@ -106,22 +122,55 @@ def input_path(path):
 IMAGE_EXTS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".exr", ".webp")
 
 
-def make_job(native_mod, target, footage, masks, settings, cache_root, offered=None):
+def masks_step(native_mod, footage, box, box_frame, settings, cache_root, version):
+    """The step that makes the masks from a box, and the mask folder it writes."""
+    fn = getattr(native_mod, "masks", None)
+    if not callable(fn):
+        raise PlanError("This build of s3o_native cannot make masks from a box; give mask files, "
+                        "or update and rebuild it with scripts/setup.")
+    x0, y0, x1, y1 = check_box(box)
+    seg = {"box": [round(v, 2) for v in (x0, y0, x1, y1)], "box_frame": int(box_frame),
+           "working_size": settings.get("working_size"), "flow": settings.get("flow")}
+    key = cache.run_key(MASKS_STEP, footage, "", seg, version)
+    folder = cache.run_dir(cache_root, MASKS_STEP, key)
+    out = os.path.join(folder, "masks")
+    kwargs = {"footage": footage, "out": out, "box": seg["box"], "box_frame": seg["box_frame"]}
+    for k in ("working_size", "flow", "threads"):
+        if settings.get(k) is not None:
+            kwargs[k] = settings[k]
+    step = jobs.Step(
+        name=MASKS_STEP, fn=fn, kwargs=kwargs,
+        cached=(lambda: cache.load_done(folder, False) if os.path.isdir(out) else None),
+        done=(lambda result: _record(folder, MASKS_STEP, result)))
+    return step, out, "box:" + key
+
+
+def make_job(native_mod, target, footage, masks, settings, cache_root, offered=None, box=None,
+             box_frame=0):
     """A jobs.Job running the phases of target on the inputs, cached under cache_root.
 
-    Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None when
-    the last phase is preprocessing).
+    With a box (x0, y0, x1, y1 in original pixels, on frame box_frame, 0-based) instead of
+    masks, the job's first step makes the masks from it (native `masks`), and the phases read
+    those. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
+    when the last phase is preprocessing).
     """
-    footage, masks = input_path(footage), input_path(masks)
-    check_inputs(footage, masks)
+    footage = input_path(footage)
+    masks = input_path(masks) if box is None else ""
+    check_inputs(footage, masks, box)
     offered = offered if offered is not None else [p for p in ("preprocess", "coarse", "fine",
                                                                "reconstruct")
                                                    if callable(getattr(native_mod, p, None))]
     names = plan(target, offered)
     version = str(getattr(native_mod, "__version__", "?"))
     steps, bundle_dir = [], None
+    masks_key = None
+    if box is not None:
+        step, masks, masks_key = masks_step(native_mod, footage, box, box_frame, settings,
+                                            cache_root, version)
+        steps.append(step)
     for phase in names:
-        key = cache.run_key(phase, footage, masks, settings_for(phase, settings), version)
+        key = cache.run_key(phase, footage, masks, settings_for(phase, settings), version,
+                            masks_signature=masks_key)
         folder = cache.run_dir(cache_root, phase, key)
         fn = getattr(native_mod, phase)
         need_bundle = phase != "preprocess"
@@ -140,7 +189,7 @@ def make_job(native_mod, target, footage, masks, settings, cache_root, offered=N
 def _record(folder, phase, result):
     info = dict(result) if isinstance(result, dict) else {"result": result}
     info["phase"] = phase
-    if phase != "preprocess":
+    if phase not in ("preprocess", MASKS_STEP):
         info.setdefault("bundle", folder)
     info.setdefault("from_cache", False)  # the native side may have answered from its cache
     cache.mark_done(folder, info)

@@ -1,13 +1,17 @@
 """Settings the panel shows: per scene (inputs, phase settings, rig choices) and preferences."""
 import bpy
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
-                       StringProperty)
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
 
 from . import native
 
 ANCHOR_ITEMS = [
     ("ROOT", "Root Fixed", "The subject's root stays put and the camera moves around it"),
     ("CAMERA", "Camera Fixed", "The camera stays where it is at the first frame and the root moves"),
+]
+MASK_SOURCE_ITEMS = [
+    ("FILES", "Mask Files", "Masks given as a folder of images or a mask video"),
+    ("BOX", "Box", "Masks made from a rectangle dragged around the subject on one frame"),
 ]
 FLOW_ITEMS = [
     ("dis", "DIS", "OpenCV's dense inverse search optical flow"),
@@ -25,6 +29,13 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
     masks: StringProperty(
         name="Masks", subtype="FILE_PATH",
         description="A mask video, or a folder of mask images (pick any mask in it)")
+    mask_source: EnumProperty(name="Masks From", items=MASK_SOURCE_ITEMS, default="FILES",
+                              description="Where the subject's masks come from")
+    box: FloatVectorProperty(name="Box", size=4, default=(0.0, 0.0, 0.0, 0.0), min=0.0,
+                             description="The subject's box x0, y0, x1, y1 in pixels of the "
+                                         "footage (top-left origin), made by Mark Subject")
+    box_frame: IntProperty(name="Box Frame", default=0, min=0,
+                           description="The footage frame (0-based) the box is drawn on")
     clip: PointerProperty(name="Clip", type=bpy.types.MovieClip,
                           description="The footage as a movie clip (made by Import Footage)")
     fps: FloatProperty(name="Frame Rate", default=0.0, min=0.0, max=1000.0,
@@ -47,6 +58,10 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                          description="What stays fixed in the Blender world")
     build_after: BoolProperty(name="Build Rig When Done", default=True,
                               description="Build the rig as soon as a phase writes a bundle")
+
+    def box_or_none(self):
+        """The box when the masks come from one, else None."""
+        return tuple(self.box) if self.mask_source == "BOX" else None
 
     def native_settings(self):
         """Keyword settings for the phases (see phases.py)."""

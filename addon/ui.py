@@ -29,8 +29,18 @@ class S3O_PT_footage(_Panel, bpy.types.Panel):
         col = self.layout.column()
         col.label(text="Footage (video or frame folder)")
         col.prop(s, "footage", text="")
-        col.label(text="Masks (mask video or folder)")
-        col.prop(s, "masks", text="")
+        col.prop(s, "mask_source", expand=True)
+        if s.mask_source == "FILES":
+            col.label(text="Masks (mask video or folder)")
+            col.prop(s, "masks", text="")
+        else:
+            col.operator("s3o.mark_subject", icon="SELECT_SET")
+            if s.box[2] > s.box[0] and s.box[3] > s.box[1]:
+                col.label(text=f"Frame {s.box_frame}: ({s.box[0]:.0f}, {s.box[1]:.0f}) to "
+                               f"({s.box[2]:.0f}, {s.box[3]:.0f})", icon="OBJECT_HIDDEN")
+            else:
+                col.label(text="Drag a box around the subject over the camera view.",
+                          icon="INFO")
         col.prop(s, "fps")
         col.operator("s3o.import_footage", icon="FILE_MOVIE")
         if s.clip is not None:

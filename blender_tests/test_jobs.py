@@ -145,6 +145,9 @@ def body(c):
             "the bundle folder is in the panel")
     n_after = sum(1 for ob in bpy.data.objects if ob.get("s3o_role") == "armature")
     c.check(n_after == n_rigs + 1, "a rig was built when the phases were done")
+    cube = bpy.data.objects.get("Cube")  # the factory scene's, around the origin
+    c.check(cube is None or not cube.visible_get(),
+            "a mesh that enclosed the rig (the factory cube) is hidden so the rig shows")
     text = common.draw_panel(s3o.ui.S3O_PT_phases, bpy.context).text()
     c.check("all done" in text, f"the panel shows how the run ended: {text!r}")
     common.forget_addon()

@@ -261,6 +261,42 @@ def scenario():
         c.check(panel.size and float(panel.std()) > 5, "the panel screenshot is not blank")
         print(f"ui: screenshots in {common.OUTPUT}: window.png, panel.png, rig.png"
               f"{', panel_running.png' if os.path.exists(os.path.join(common.OUTPUT, 'panel_running.png')) else ''}")
+
+    # 5. Mark Subject: a rectangle dragged over the camera view becomes a box in footage pixels.
+    win, area, region, ui = view3d()
+    rv3d = area.spaces.active.region_3d
+    rect = s3o.operators.camera_frame_rect(bpy.context, region, rv3d)
+    size = s3o.operators.footage_size(bpy.context)
+    want = (0.2 * size[0], 0.3 * size[1], 0.7 * size[0], 0.8 * size[1])
+    xa, ya, xb, yb = s3o.box.box_to_region(want, rect, size)  # region: (x0, bottom, x1, top)
+    bpy.context.scene.frame_set(5)
+    area.tag_redraw()
+    yield 0.3
+    with override():
+        r = bpy.ops.s3o.mark_subject("INVOKE_DEFAULT")
+    c.check(r == {"RUNNING_MODAL"}, f"Mark Subject waits for a drag in the camera view: {r}")
+    yield 0.2
+    path = [(xa, yb), ((xa + xb) / 2, (ya + yb) / 2), (xb, ya)]  # top-left to bottom-right
+    wx, wy = region.x + round(path[0][0]), region.y + round(path[0][1])
+    win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=wx, y=wy)
+    win.event_simulate(type="LEFTMOUSE", value="PRESS", x=wx, y=wy)
+    for px, py in path[1:]:
+        win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=region.x + round(px),
+                           y=region.y + round(py))
+        yield 0.1
+    wx, wy = region.x + round(path[-1][0]), region.y + round(path[-1][1])
+    win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=wx, y=wy)
+    for _ in range(20):  # the events are handled on the next turns of the event loop
+        yield 0.1
+        if bpy.context.scene.s3o.mask_source == "BOX":
+            break
+    s = bpy.context.scene.s3o  # afresh: undo and redo above replaced the scene's data
+    got = tuple(s.box)
+    px = size[0] / max(rect[2] - rect[0], 1)  # footage pixels per region pixel
+    c.check(s.mask_source == "BOX" and all(abs(g - w) <= 1.5 * px for g, w in zip(got, want)),
+            f"the dragged rectangle is the box in footage pixels: {got} (wanted {want})")
+    c.check(s.box_frame == 5 - bpy.context.scene.frame_start,
+            f"on the frame showing: {s.box_frame}")
     common.rmtree(tmp)
 
 

@@ -2,6 +2,7 @@
 
 One clip:
   blender -b --python scripts/batch.py -- --footage X --masks Y --out result.blend
+  blender -b --python scripts/batch.py -- --footage X --box X0,Y0,X1,Y1 [--box-frame N] --out ...
           [--glb result.glb] [--fbx result.fbx] [--bundle B] [--cache DIR] [settings]
 Every clip of a folder (each subfolder with frames/ or a video, and masks/ or a mask video; a
 bundle/ folder in it is used instead of running the phases), skipping those already converted:
@@ -82,6 +83,9 @@ def parse(argv):
                description="Reconstruct rigged, animated models from video inside Blender.")
     p.add_argument("--footage", help="video file or folder of frames")
     p.add_argument("--masks", help="folder of mask images or a mask video")
+    p.add_argument("--box", help="instead of --masks: X0,Y0,X1,Y1 (pixels of the footage) around "
+                                 "the subject on one frame; the masks are made from it")
+    p.add_argument("--box-frame", type=int, default=0, help="the frame (0-based) of --box")
     p.add_argument("--out", help="the .blend to write")
     p.add_argument("--glb", nargs="?", const=True, default=None,
                    help="also write a glTF binary (a path; in folder mode no value)")
@@ -119,14 +123,26 @@ def parse(argv):
             raise BatchError("Say where the result goes with --out result.blend.")
         if not args.out.lower().endswith(".blend"):
             raise BatchError(f"The output {args.out} must end in .blend.")
-        if not args.bundle and not (args.footage and args.masks):
-            raise BatchError("Give --footage and --masks (or --bundle to build from a bundle).")
+        if args.box is not None and args.masks:
+            raise BatchError("Give either --masks or --box, not both.")
+        if not args.bundle and not (args.footage and (args.masks or args.box is not None)):
+            raise BatchError("Give --footage and --masks or --box (or --bundle to build from a "
+                             "bundle).")
         for flag, ext in (("glb", ".glb"), ("fbx", ".fbx")):
             value = getattr(args, flag)
             if value is True:
                 setattr(args, flag, os.path.splitext(args.out)[0] + ext)
             elif value is not None and not value.lower().endswith(ext):
                 raise BatchError(f"The --{flag} output {value} must end in {ext}.")
+    if args.box is not None:
+        try:
+            args.box = tuple(float(v) for v in args.box.split(","))
+        except ValueError:
+            args.box = ()
+        if len(args.box) != 4:
+            raise BatchError("--box must be four numbers X0,Y0,X1,Y1 in pixels of the footage.")
+    if args.box_frame < 0:
+        raise BatchError("--box-frame must be a frame index, 0 or more.")
     if args.working_size < 64:
         raise BatchError("--working-size must be at least 64 pixels.")
     if not 0.0 < args.merge_threshold < 1.0:
@@ -146,8 +162,10 @@ def run_phases(s3o, args, footage, masks, cache_root, label):
     if not st.ok:
         raise BatchError(st.message, EXIT_INTERNAL)
     try:
+        box = getattr(args, "box", None)
         job, bundle_dir = s3o.phases.make_job(st.module, args.phases, footage, masks,
-                                              settings(args), cache_root, offered=st.phases)
+                                              settings(args), cache_root, offered=st.phases,
+                                              box=box, box_frame=getattr(args, "box_frame", 0))
     except s3o.phases.InputPlanError as e:
         raise BatchError(str(e), EXIT_INPUT) from None
     except s3o.phases.PlanError as e:

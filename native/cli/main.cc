@@ -1,6 +1,8 @@
 // s3o: the command line of the native library.
 //
 //   s3o PHASE --footage PATH --masks PATH --out DIR [--cache DIR] [--threads N] ...
+//   s3o PHASE --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] --out DIR ...
+//   s3o masks --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] --out MASK_DIR
 //   s3o info PATH
 //
 // Exit codes: 0 success, 2 bad input (one sentence naming the file or setting),
@@ -11,7 +13,9 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -20,9 +24,12 @@
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
 #include "s3o/core/progress.h"
+#include "s3o/core/threads.h"
+#include "s3o/pipeline/masks_cache.h"
 #include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
 #include "s3o/pipeline/report.h"
+#include "s3o/segmentation/segmentation.h"
 
 using nlohmann::json;
 
@@ -70,8 +77,34 @@ class Reporter {
   int last_percent_ = -100;
 };
 
+// "X0,Y0,X1,Y1" (original pixels) into the options' box; InputError naming --box.
+void parse_box(const std::string& text, s3o::SegmentationOptions* o) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string part;
+  while (std::getline(s, part, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (part.find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw s3o::InputError("the box '" + text +
+                            "' must be four numbers X0,Y0,X1,Y1 (pixels of the original frames)");
+    }
+  }
+  if (v.size() != 4)
+    throw s3o::InputError("the box '" + text +
+                          "' must be four numbers X0,Y0,X1,Y1 (pixels of the original frames)");
+  o->box_x0 = v[0];
+  o->box_y0 = v[1];
+  o->box_x1 = v[2];
+  o->box_y1 = v[3];
+}
+
 struct CommonArgs {
   std::string footage, masks, out, cache, flow = "dis", dis_preset = "medium";
+  std::string box;
+  int box_frame = 0;
   int threads = 0, working_size = 480;
   double fps = 0;
   bool quiet = false, json_output = false;
@@ -79,6 +112,29 @@ struct CommonArgs {
   int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
   double merge_threshold = 0.95;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
+
+  s3o::SegmentationOptions segmentation_options() const {
+    s3o::SegmentationOptions o;
+    parse_box(box, &o);
+    o.box_frame = box_frame;
+    o.working_size = working_size;
+    o.flow.method = flow;
+    o.flow.dis_preset = dis_preset;
+    return o;
+  }
+
+  // --masks, or the masks made from --box (and cached): the folder the phases read.
+  void resolve_masks(const s3o::Progress& progress) {
+    if (!masks.empty() && !box.empty())
+      throw s3o::InputError("give either --masks or --box, not both");
+    if (masks.empty() && box.empty())
+      throw s3o::InputError(
+          "give the subject's masks (--masks FOLDER) or a box around it on one frame "
+          "(--box X0,Y0,X1,Y1 --box-frame N) to make them");
+    if (box.empty()) return;
+    s3o::set_thread_count(threads);
+    masks = s3o::ensure_box_masks(footage, cache, segmentation_options(), progress).folder;
+  }
 
   s3o::PreprocessOptions preprocess_options() const {
     s3o::PreprocessOptions o;
@@ -132,8 +188,15 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
 
 void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
   cmd->add_option("--footage", a.footage, "video file or folder of frames (jpg, png)")->required();
-  cmd->add_option("--masks", a.masks, "folder of mask images (nonzero = subject) or a mask video")
-      ->required();
+  auto* masks = cmd->add_option("--masks", a.masks,
+                                "folder of mask images (nonzero = subject) or a mask video");
+  auto* box = cmd->add_option("--box", a.box,
+                              "instead of --masks: a box X0,Y0,X1,Y1 (original pixels) around the "
+                              "subject; the masks are made from it and cached");
+  masks->excludes(box);
+  cmd->add_option("--box-frame", a.box_frame, "the frame (0-based) the box is drawn on")
+      ->capture_default_str()
+      ->needs(box);
   auto* out = cmd->add_option("--out", a.out, out_required ? "bundle folder to write"
                                                            : "folder for a report (optional)");
   if (out_required) out->required();
@@ -151,9 +214,10 @@ void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
   cmd->add_flag("--json", a.json_output, "print the result as one JSON object");
 }
 
-int run_preprocess(const CommonArgs& a) {
+int run_preprocess(CommonArgs a) {
   Reporter reporter(a.quiet);
   s3o::Progress progress(std::ref(reporter), g_cancel);
+  a.resolve_masks(progress);
   const s3o::PreprocessOptions options = a.preprocess_options();
   s3o::Preprocessed p = s3o::preprocess(options, progress);
   reporter.finish();
@@ -170,16 +234,59 @@ int run_preprocess(const CommonArgs& a) {
   return 0;
 }
 
-int run_phase(const CommonArgs& a, s3o::PhaseResult (*phase)(const s3o::PhaseOptions&,
-                                                            const s3o::Progress&)) {
+int run_phase(CommonArgs a, s3o::PhaseResult (*phase)(const s3o::PhaseOptions&,
+                                                      const s3o::Progress&)) {
   Reporter reporter(a.quiet);
   s3o::Progress progress(std::ref(reporter), g_cancel);
+  a.resolve_masks(progress);
   const s3o::PhaseResult r = phase(a.phase_options(), progress);
   reporter.finish();
   if (a.json_output) {
     std::cout << r.summary.dump() << std::endl;
   } else {
     std::cout << "bundle: " << r.bundle << "\n" << r.summary.dump(1) << std::endl;
+  }
+  return 0;
+}
+
+struct MaskArgs {
+  std::string footage, box, out, flow = "dis", dis_preset = "medium";
+  int box_frame = 0, threads = 0, working_size = 480;
+  bool quiet = false, json_output = false;
+};
+
+int run_masks(const MaskArgs& a) {
+  Reporter reporter(a.quiet);
+  s3o::Progress progress(std::ref(reporter), g_cancel);
+  s3o::SegmentationOptions o;
+  parse_box(a.box, &o);
+  o.box_frame = a.box_frame;
+  o.working_size = a.working_size;
+  o.flow.method = a.flow;
+  o.flow.dis_preset = a.dis_preset;
+  o.Check();
+  s3o::require(a.threads >= 0 && a.threads <= 256,
+               "the thread count must be between 0 (all cores) and 256");
+  s3o::set_thread_count(a.threads);
+  const s3o::MaskResult r = s3o::make_masks(a.footage, o, progress);
+  s3o::write_mask_folder(a.out, r.masks, s3o::segmentation_fingerprint(o));
+  reporter.finish();
+  std::vector<double> area;
+  for (const auto& m : r.masks)
+    area.push_back(static_cast<double>(cv::countNonZero(m)) / std::max(1, m.cols * m.rows));
+  const json summary = {{"masks", a.out},
+                        {"frames", r.masks.size()},
+                        {"original_size", {r.original_size.width, r.original_size.height}},
+                        {"working_size", {r.working_size.width, r.working_size.height}},
+                        {"box", {o.box_x0, o.box_y0, o.box_x1, o.box_y1}},
+                        {"box_frame", o.box_frame},
+                        {"area_fraction", area},
+                        {"seconds", r.seconds}};
+  if (a.json_output) {
+    std::cout << summary.dump() << std::endl;
+  } else {
+    std::cout << "wrote " << r.masks.size() << " masks to " << a.out << " in " << r.seconds
+              << " s" << std::endl;
   }
   return 0;
 }
@@ -240,6 +347,30 @@ int main(int argc, char** argv) {
   add_phase_options(reconstruct, all_args);
   add_fine_options(reconstruct, all_args);
 
+  MaskArgs mask_args;
+  auto* masks = app.add_subcommand(
+      "masks", "make a mask for every frame from a box around the subject on one frame");
+  masks->add_option("--footage", mask_args.footage, "video file or folder of frames (jpg, png)")
+      ->required();
+  masks->add_option("--box", mask_args.box,
+                    "box X0,Y0,X1,Y1 around the subject, in pixels of the original frames")
+      ->required();
+  masks->add_option("--box-frame", mask_args.box_frame, "the frame (0-based) the box is drawn on")
+      ->capture_default_str();
+  masks->add_option("--out", mask_args.out, "mask folder to write (%05d.png, 0/255)")->required();
+  masks->add_option("--threads", mask_args.threads, "worker threads, 0 = all cores")
+      ->capture_default_str();
+  masks->add_option("--working-size", mask_args.working_size,
+                    "long side of the working resolution in pixels, 0 = original")
+      ->capture_default_str();
+  masks->add_option("--flow", mask_args.flow,
+                    "optical flow: dis, farneback, deepflow, pcaflow, tvl1, rlof")
+      ->capture_default_str();
+  masks->add_option("--dis-preset", mask_args.dis_preset, "DIS preset: ultrafast, fast, medium")
+      ->capture_default_str();
+  masks->add_flag("--quiet", mask_args.quiet, "no progress output");
+  masks->add_flag("--json", mask_args.json_output, "print the result as one JSON object");
+
   std::string info_path;
   bool info_json = false;
   auto* info = app.add_subcommand("info", "describe a bundle or a cache entry");
@@ -265,6 +396,7 @@ int main(int argc, char** argv) {
     if (*coarse) return run_phase(coarse_args, &s3o::run_coarse);
     if (*fine) return run_phase(fine_args, &s3o::run_fine);
     if (*reconstruct) return run_phase(all_args, &s3o::run_reconstruct);
+    if (*masks) return run_masks(mask_args);
     if (*info) return run_info(info_path, info_json);
   } catch (const s3o::Cancelled&) {
     std::cerr << "\ns3o: cancelled; nothing was written" << std::endl;

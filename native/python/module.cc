@@ -17,9 +17,12 @@
 #include "s3o/bundle/bundle.h"
 #include "s3o/core/error.h"
 #include "s3o/core/progress.h"
+#include "s3o/core/threads.h"
+#include "s3o/pipeline/masks_cache.h"
 #include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
 #include "s3o/pipeline/report.h"
+#include "s3o/segmentation/segmentation.h"
 
 namespace py = pybind11;
 using nlohmann::json;
@@ -255,7 +258,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
-      "learn_skeleton"};
+      "learn_skeleton", "box", "box_frame"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -281,17 +284,51 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   return o;
 }
 
+// The segmentation settings of a box (x0, y0, x1, y1) in original pixels on `box_frame`.
+s3o::SegmentationOptions box_options(const std::vector<double>& box, int box_frame, int working_size,
+                                     const std::string& flow, const std::string& dis_preset) {
+  if (box.size() != 4)
+    throw s3o::InputError("the box must be four numbers (x0, y0, x1, y1) in pixels of the original frames");
+  s3o::SegmentationOptions o;
+  o.box_x0 = box[0], o.box_y0 = box[1], o.box_x1 = box[2], o.box_y1 = box[3];
+  o.box_frame = box_frame;
+  o.working_size = working_size;
+  o.flow.method = flow;
+  o.flow.dis_preset = dis_preset;
+  o.Check();
+  return o;
+}
+
 // Binds a phase: f(footage, masks, out, *, progress=None, cancel=None, **settings) -> dict.
+// With box=(x0, y0, x1, y1) (and box_frame) and masks None, the masks are made from the box
+// and cached first, as the CLI's --box does.
 template <typename Phase>
 void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
   m.def(
       name,
-      [phase](const std::string& footage, const std::string& masks, const std::string& out,
+      [phase](const std::string& footage, std::optional<std::string> masks, const std::string& out,
               py::object progress, std::shared_ptr<s3o::CancelToken> cancel, py::kwargs kw) {
-        const s3o::PhaseOptions options = phase_options(footage, masks, out, kw);
+        const bool has_box = kw.contains("box") && !kw["box"].is_none();
+        if (has_box == masks.has_value())
+          throw s3o::InputError(has_box ? "give either masks or a box, not both"
+                                        : "give the subject's masks or a box around it on one frame");
+        s3o::PhaseOptions options = phase_options(footage, masks.value_or(""), out, kw);
+        std::optional<s3o::SegmentationOptions> seg;
+        if (has_box) {
+          const int box_frame = kw.contains("box_frame") ? kw["box_frame"].cast<int>() : 0;
+          seg = box_options(kw["box"].cast<std::vector<double>>(), box_frame,
+                            options.preprocess.footage.working_size, options.preprocess.flow.method,
+                            options.preprocess.flow.dis_preset);
+        }
         PythonProgress runner(progress, cancel);
-        const s3o::PhaseResult r =
-            runner.run([&](const s3o::Progress& pr) { return phase(options, pr); });
+        const s3o::PhaseResult r = runner.run([&](const s3o::Progress& pr) {
+          if (seg) {
+            s3o::set_thread_count(options.preprocess.threads);
+            options.preprocess.footage.masks =
+                s3o::ensure_box_masks(footage, options.preprocess.cache_dir, *seg, pr).folder;
+          }
+          return phase(options, pr);
+        });
         return to_python(r.summary);
       },
       py::arg("footage"), py::arg("masks"), py::arg("out"), py::kw_only(),
@@ -376,6 +413,36 @@ PYBIND11_MODULE(s3o_native, m) {
   def_phase(m, "reconstruct", &s3o::run_reconstruct,
             "All phases, footage to bundle; the same settings as fine().");
 
+  m.def(
+      "masks",
+      [](const std::string& footage, const std::string& out, const std::vector<double>& box,
+         int box_frame, int working_size, const std::string& flow, const std::string& dis_preset,
+         int threads, py::object progress, std::shared_ptr<s3o::CancelToken> cancel) {
+        const s3o::SegmentationOptions o = box_options(box, box_frame, working_size, flow, dis_preset);
+        s3o::require(threads >= 0 && threads <= 256,
+                     "the thread count must be between 0 (all cores) and 256");
+        PythonProgress runner(progress, cancel);
+        const s3o::MaskResult r = runner.run([&](const s3o::Progress& pr) {
+          s3o::set_thread_count(threads);
+          s3o::MaskResult result = s3o::make_masks(footage, o, pr);
+          s3o::write_mask_folder(out, result.masks, s3o::segmentation_fingerprint(o));
+          return result;
+        });
+        const json summary = {{"masks", out},
+                              {"frames", r.masks.size()},
+                              {"original_size", {r.original_size.width, r.original_size.height}},
+                              {"box", {o.box_x0, o.box_y0, o.box_x1, o.box_y1}},
+                              {"box_frame", o.box_frame},
+                              {"seconds", r.seconds}};
+        return to_python(summary);
+      },
+      py::arg("footage"), py::arg("out"), py::kw_only(), py::arg("box"), py::arg("box_frame") = 0,
+      py::arg("working_size") = 480, py::arg("flow") = "dis", py::arg("dis_preset") = "medium",
+      py::arg("threads") = 0, py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
+      "Make a mask for every frame of the footage from a box (x0, y0, x1, y1, pixels of the\n"
+      "original frames) around the subject on frame box_frame (0-based), and write them as a\n"
+      "mask folder at out (%05d.png, 0/255). Returns a dict: masks, frames, original_size,\n"
+      "box, box_frame, seconds.");
   m.def(
       "read_bundle",
       [](const std::string& path) {

@@ -36,9 +36,15 @@ def steps():
     yield 0.5
     win, area, region = view3d()
     space = area.spaces.active
+    # The rig's own camera, and nothing but the rig in front of the footage (a factory
+    # scene's cube would enclose it).
     cameras = [ob for ob in bpy.data.objects if ob.type == "CAMERA"]
-    if cameras:
-        bpy.context.scene.camera = cameras[-1]
+    ours = [ob for ob in cameras if ob.get("s3o_role") == "camera"]
+    if ours or cameras:
+        bpy.context.scene.camera = (ours or cameras)[-1]
+    for ob in bpy.context.view_layer.objects:
+        if ob.type == "MESH" and not ob.get("s3o_role"):
+            ob.hide_set(True)
     space.region_3d.view_perspective = "CAMERA"
     space.overlay.show_bones = True
     space.shading.type = "SOLID"

@@ -3,6 +3,7 @@ import json
 import subprocess
 import threading
 
+import cv2
 import numpy as np
 import pytest
 
@@ -140,3 +141,40 @@ def test_write_bundle_refuses_a_broken_one_and_writes_nothing(native, tmp_path):
         native.write_bundle(str(tmp_path / "bad"), b)
     assert not (tmp_path / "bad").exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def _iou(a, b):
+    a, b = a > 0, b > 0
+    return (a & b).sum() / max((a | b).sum(), 1)
+
+
+def test_masks_from_a_box_follow_the_subject(native, clip, tmp_path):
+    """masks(): a box around the disc on the middle frame gives its mask on every frame."""
+    import glob
+    frames, masks = clip
+    truth = [cv2.imread(p, 0) for p in sorted(glob.glob(str(masks / "*.png")))]
+    ys, xs = np.nonzero(truth[2])
+    box = [float(xs.min()) - 3, float(ys.min()) - 3, float(xs.max()) + 4, float(ys.max()) + 4]
+    seen = []
+    out = tmp_path / "masks"
+    r = native.masks(str(frames), str(out), box=box, box_frame=2, threads=2,
+                     progress=lambda phase, f, msg: seen.append((phase, f)))
+    assert r["frames"] == len(truth) and r["box_frame"] == 2 and r["masks"] == str(out)
+    made = [cv2.imread(p, 0) for p in sorted(glob.glob(str(out / "*.png")))]
+    assert len(made) == len(truth) and made[0].shape == truth[0].shape
+    ious = [_iou(m, t) for m, t in zip(made, truth)]
+    assert min(ious) > 0.8, ious
+    assert seen and seen[-1][1] == pytest.approx(1.0) and all(p == "masks" for p, _ in seen)
+
+
+def test_masks_refuse_bad_boxes_and_write_nothing(native, clip, tmp_path):
+    frames, _ = clip
+    out = tmp_path / "masks"
+    for box, frame, words in (([10, 10, 10, 40], 0, "covers nothing"),
+                              ([900, 900, 950, 950], 0, "outside"),
+                              ([10, 10, 60, 60], 99, "frame 99")):
+        with pytest.raises(native.InputError, match=words):
+            native.masks(str(frames), str(out), box=box, box_frame=frame)
+        assert not out.exists()
+    with pytest.raises(native.InputError, match="four numbers"):
+        native.masks(str(frames), str(out), box=[1, 2, 3])

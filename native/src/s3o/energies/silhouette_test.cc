@@ -58,6 +58,45 @@ TEST(EnergiesSilhouetteOutside, ZeroInsidePositiveOutsideAndDerivativesMatch) {
   EXPECT_FALSE(c.cost->Evaluate(c.parameters.data(), &r, nullptr));
 }
 
+// Two discs (two legs) and a face whose vertices sit inside them but whose centroid lies
+// on the background between them: the face term pulls it, the vertex term cannot.
+TEST(EnergiesSilhouetteOutside, FaceAcrossAGapIsSelectedAndPulledIn) {
+  const cv::Mat legs = disc(15, 50, 80) | disc(15, 150, 80);
+  auto field = std::make_shared<DistanceField>(legs);
+  Eigen::MatrixXd uv(4, 2);
+  uv << 50, 75, 150, 75, 52, 90, 52, 85;  // every vertex inside a leg
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2,   // spans the gap: centroid at u ~ 84, outside
+      0, 2, 3;    // all in the left leg
+  std::vector<uint8_t> in_front(4, 1);
+  EXPECT_EQ(silhouette_outside_faces(F, uv, in_front, *field), (std::vector<int>{0}));
+  in_front[1] = 0;  // a vertex behind the camera: no residual
+  EXPECT_TRUE(silhouette_outside_faces(F, uv, in_front, *field).empty());
+  in_front[1] = 1;
+  SilhouetteOutsideFaceOptions o;
+  o.margin = 40;  // the centroid is ~19 px outside
+  EXPECT_TRUE(silhouette_outside_faces(F, uv, in_front, *field, o).empty());
+  o.margin = -1;
+  EXPECT_THROW(silhouette_outside_faces(F, uv, in_front, *field, o), InputError);
+
+  SilhouetteOutsideFaceTerm term;
+  term.field = field;
+  term.projection = FocalProjection::from_camera(kCamera);
+  term.weight = 2.0;
+  double focal = kCamera.fx;
+  Eigen::Vector3d X0 = unproject(50, 75, 4.0), X1 = unproject(150, 75, 4.0), X2 = unproject(52, 90, 4.0);
+  ResidualBlock b = make_point_residual(term, {X0.data(), X1.data(), X2.data()}, &focal);
+  double r = -1;
+  ASSERT_TRUE(b.cost->Evaluate(b.parameters.data(), &r, nullptr));
+  EXPECT_GT(r, 2.0 * 10);  // the centroid (84, 80) is ~19 px from the left leg
+  EXPECT_TRUE(testing::jacobians_match_central_differences(*b.cost, b.parameters));
+  // All three inside one leg: nothing.
+  Eigen::Vector3d Y1 = unproject(45, 80, 4.0);
+  ResidualBlock a = make_point_residual(term, {X0.data(), Y1.data(), X2.data()}, &focal);
+  ASSERT_TRUE(a.cost->Evaluate(a.parameters.data(), &r, nullptr));
+  EXPECT_EQ(r, 0.0);
+}
+
 TEST(EnergiesSilhouetteOutside, SelectionSubsamplesAndSkipsVerticesBehind) {
   const std::vector<int> outline = {0, 2, 4, 6, 8, 10};
   std::vector<uint8_t> in_front(11, 1);

@@ -1,8 +1,6 @@
 #include "s3o/fine/energy_solve.h"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -162,6 +160,8 @@ void EnergyOptions::Check() const {
     require(v >= 0 && std::isfinite(v), std::string("energy weight ") + name + " must be non-negative");
   };
   nonneg(outside, "outside");
+  nonneg(outside_faces, "outside_faces");
+  nonneg(outside_face_margin, "outside_face_margin");
   nonneg(coverage, "coverage");
   nonneg(coverage_tangent, "coverage_tangent");
   nonneg(flow, "flow");
@@ -181,6 +181,7 @@ void EnergyOptions::Check() const {
   flow_loss.Check();
   rigidity_loss.Check();
   check_stride(outside_stride, "outside_stride");
+  check_stride(outside_face_stride, "outside_face_stride");
   check_stride(coverage_stride, "coverage_stride");
   check_stride(flow_stride, "flow_stride");
   check_stride(rigidity_stride, "rigidity_stride");
@@ -359,6 +360,19 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
             silhouette_outside_vertices(r.outline, r.in_front, {options.outside, options.outside_stride, offset + t});
         for (int n : verts) {
           make_cached_residual(SilhouetteOutsideTerm{o.field, projection, fw * options.outside}, cache, {point(t, n)}, focal)
+              .add_to(&problem, silhouette_loss);
+          silhouette_loss_used = true;
+        }
+      }
+      if (options.outside_faces > 0 && !r.outline.empty()) {
+        SilhouetteOutsideFaceOptions fo;
+        fo.margin = options.outside_face_margin;
+        fo.stride = options.outside_face_stride;
+        fo.offset = offset + t;
+        for (int f : silhouette_outside_faces(state.faces, r.uv, r.in_front, *o.field, fo)) {
+          make_cached_residual(SilhouetteOutsideFaceTerm{o.field, projection, fw * options.outside_faces}, cache,
+                               {point(t, state.faces(f, 0)), point(t, state.faces(f, 1)), point(t, state.faces(f, 2))},
+                               focal)
               .add_to(&problem, silhouette_loss);
           silhouette_loss_used = true;
         }
@@ -557,7 +571,6 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
   report.iterations = static_cast<int>(summary.iterations.size());
   report.solved = summary.termination_type != ceres::FAILURE;
   report.solve_seconds = lap();
-  if (std::getenv("S3O_DEBUG_SOLVE")) std::printf("%s\n", summary.FullReport().c_str());
   // Without bounds a wild step could make the focal length absurd; the prior makes that
   // all but impossible, and this keeps it impossible.
   if (!(state.focal > 0.05 * std::max(focal_before, state.focal_prior)) || !std::isfinite(state.focal))

@@ -8,7 +8,8 @@
 //
 // Terms (each weighted, so that they compare in pixels: canonical-unit terms are scaled
 // by the pixels one canonical unit spans in the canonical frame):
-// - silhouette outside (mesh -> mask) on outline vertices; silhouette coverage (mask ->
+// - silhouette outside (mesh -> mask) on outline vertices and on the centroids of faces
+//   that project outside the mask (a web of skin between two legs); silhouette coverage (mask ->
 //   mesh, point-to-line) on uncovered mask boundary pixels;
 // - optical flow forward (t -> t + 1, vertices visible in t) and backward (t + 1 -> t,
 //   visible in t + 1), on reliable pixels inside the mask, robust loss;
@@ -119,6 +120,8 @@ PartObservation make_part_observation(const cv::Mat& labels, const std::vector<i
 struct EnergyOptions {
   // Data terms (pixels).
   double outside = 1.0;
+  double outside_faces = 1.0;         // the outside pull on faces' centroids (0: vertices only)
+  double outside_face_margin = 1.0;   // pixels outside the mask before a face is pulled
   double coverage = 1.0;
   double coverage_tangent = 0.1;
   double flow = 2.0;
@@ -141,6 +144,7 @@ struct EnergyOptions {
   LossOptions rigidity_loss{"soft_l1", 1.0};
   // Subsampling (every k-th item; the offset turns with the frame and the round).
   int outside_stride = 1;
+  int outside_face_stride = 1;
   int coverage_stride = 2;
   int flow_stride = 3;
   int rigidity_stride = 6;

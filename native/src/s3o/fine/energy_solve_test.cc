@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "s3o/core/error.h"
+#include "s3o/fine/motion_and_shape.h"
 #include "s3o/fine/observations.h"
 #include "s3o/fine/test_scenes.h"
 
@@ -38,6 +39,39 @@ TEST(FineEnergySolve, FlowAndSilhouettesEachRecoverATranslation) {
     EXPECT_LT((state.poses[1].translation - truth.poses[1].translation).norm(), 0.004) << "mode " << mode;
     EXPECT_EQ(state.poses[0].translation, truth.poses[0].translation);  // held
   }
+}
+
+// The face term alone (mesh -> mask on faces' centroids) pulls a displaced frame back in;
+// it is on by default (the coarse fit's and the fine phase's), and its settings are checked.
+TEST(FineEnergySolve, OutsideFacesAlonePullAFrameBackIn) {
+  ArticulatedModel truth = quadruped_model(2);
+  const Footage footage = render_footage(truth);
+  const Observations obs = make_observations(footage, Flow{});
+  FitState state = make_fit_state(truth);
+  state.poses[1].translation += Eigen::Vector3d(0.05, 0.03, 0);
+  const double before = (state.poses[1].translation - truth.poses[1].translation).norm();
+  EnergyOptions e;
+  EXPECT_GT(e.outside_faces, 0.0);
+  EXPECT_GT(FineOptions::default_energy().outside_faces, 0.0);
+  e.outside = e.coverage = e.flow = 0;
+  e.outside_faces = 1.0;
+  e.outside_face_margin = 0.0;
+  SolveRequest request;
+  request.frames = {1};
+  request.motion = {FrameMotion::kFixed, FrameMotion::kRoot};
+  request.smoothness = false;
+  for (int round = 0; round < 4; ++round) {
+    request.offset = round;
+    const SolveReport r = solve_energy(state, obs, e, request);
+    if (round == 0) EXPECT_GT(r.residual_blocks, 0);
+    EXPECT_LE(r.final_cost, r.initial_cost);
+  }
+  EXPECT_LT((state.poses[1].translation - truth.poses[1].translation).norm(), 0.5 * before);
+  e.outside_faces = -1;
+  EXPECT_THROW(e.Check(), InputError);
+  e.outside_faces = 1;
+  e.outside_face_stride = 0;
+  EXPECT_THROW(e.Check(), InputError);
 }
 
 TEST(FineEnergySolve, FocalLengthStaysNearItsPriorAndShapeMovesOnlyWhenAsked) {

@@ -26,6 +26,12 @@ EnergyOptions FineOptions::default_energy() {
   // a sixteenth of them per frame pair (turning with the frame) is plenty, and they were
   // most of the residuals.
   e.rigidity_stride = 16;
+  // Faces stretched across a gap of the mask (a web of skin between two legs) have every
+  // vertex inside it; their centroids are pulled in. Weaker than the coarse fit's and with
+  // a margin: at full weight on every fringe face it thinned the shape (rendered creature:
+  // Chamfer 3.0 -> 5.3).
+  e.outside_faces = 0.3;
+  e.outside_face_margin = 3.0;
   return e;
 }
 

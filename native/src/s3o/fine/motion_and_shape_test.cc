@@ -190,6 +190,19 @@ TEST(FineMotionAndShape, DavisPipeline) {
     po.footage.masks = folder + "/masks";
     po.threads = 2;
     Preprocessed pre = preprocess(po);
+    // S3O_MAX_FRAMES: only the first frames (to measure the cost per frame as clips grow).
+    if (const char* max_frames = std::getenv("S3O_MAX_FRAMES")) {
+      const int n = std::max(2, std::atoi(max_frames));
+      if (n < pre.footage.num_frames()) {
+        Footage& f = pre.footage;
+        f.frames.resize(n);
+        f.masks.resize(n);
+        f.bboxes.resize(n);
+        f.frame_names.resize(n);
+        for (auto* v : {&pre.flow.forward, &pre.flow.backward, &pre.flow.forward_valid, &pre.flow.backward_valid})
+          v->resize(n - 1);
+      }
+    }
     // S3O_RAW_MASKS: the masks as given (resized), without the footage's cleaning that
     // keeps only the largest component (which cuts an occluded subject in half).
     if (std::getenv("S3O_RAW_MASKS")) {
@@ -252,6 +265,9 @@ TEST(FineMotionAndShape, DavisPipeline) {
     iknob("TRACK_ROUNDS", &fo.tracking.rounds);
     if (std::getenv("NOFOCAL")) fo.move_focal = false;
     if (std::getenv("NOHYP")) fo.tracking.hypotheses = false;
+    if (std::getenv("HYP_MIRROR")) fo.tracking.hypothesis.mirror = true;
+    if (std::getenv("HYP_TURN")) fo.tracking.hypothesis.turn = true;
+    if (std::getenv("HYP_ALWAYS")) fo.tracking.hypothesis.always = true;
     FineReport report;
     Progress progress([&](const std::string& phase, double f, const std::string& m) {
       if (std::getenv("VERBOSE")) std::printf("  %s %.3f %s\n", phase.c_str(), f, m.c_str());

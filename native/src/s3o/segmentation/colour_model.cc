@@ -5,6 +5,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "s3o/segmentation/mask_ops.h"
+
 namespace s3o {
 
 namespace {
@@ -129,6 +131,22 @@ cv::Mat colour_log_odds(const cv::Mat& image, const cv::Rect& roi, const ColourM
     }
   });
   return out;
+}
+
+ColourModels fit_colour_models(const cv::Mat& image, const cv::Mat& mask, int components,
+                               double ring, uint64_t seed) {
+  constexpr int kSamples = 4000;
+  ColourModels m;
+  m.subject = fit_colour_model(colour_samples(image, eroded(mask, 1), kSamples), components, seed);
+  cv::Mat outside = dilated(mask, 2) == 0;
+  if (ring > 0) outside &= dilated(mask, std::max(1, static_cast<int>(std::lround(ring))));
+  m.background = fit_colour_model(colour_samples(image, outside, kSamples), components, seed + 1);
+  return m;
+}
+
+ColourModels mix_colour_models(const ColourModels& a, const ColourModels& b, double weight) {
+  return {mix_colour_models(a.subject, b.subject, weight),
+          mix_colour_models(a.background, b.background, weight)};
 }
 
 }  // namespace s3o

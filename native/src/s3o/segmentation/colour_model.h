@@ -36,4 +36,19 @@ ColourModel mix_colour_models(const ColourModel& a, const ColourModel& b, double
 cv::Mat colour_log_odds(const cv::Mat& image, const cv::Rect& roi, const ColourModel& foreground,
                         const ColourModel& background, double limit);
 
+// A colour model of the subject and one of the background.
+struct ColourModels {
+  ColourModel subject, background;
+};
+
+// Fits both on `image` (CV_8UC3) labelled by `mask` (CV_8UC1): the subject's from the mask
+// eroded by a pixel, the background's from outside the mask grown by two pixels (within a
+// ring `ring` pixels wide when ring > 0, else the whole frame), so that mixed outline
+// pixels train neither.
+ColourModels fit_colour_models(const cv::Mat& image, const cv::Mat& mask, int components,
+                               double ring, uint64_t seed);
+
+// weight * a + (1 - weight) * b, per class.
+ColourModels mix_colour_models(const ColourModels& a, const ColourModels& b, double weight);
+
 }  // namespace s3o

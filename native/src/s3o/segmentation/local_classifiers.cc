@@ -43,7 +43,7 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
                                    const ColourModel& global_foreground,
                                    const ColourModel& global_background,
                                    const LocalClassifierOptions& o, uint64_t seed,
-                                   const cv::Mat& reliable, const cv::Mat& sample_ok) {
+                                   const cv::Mat& reliable) {
   CV_Assert(previous.type() == CV_8UC3 && image.type() == CV_8UC3 && previous.size() == image.size());
   CV_Assert(previous_mask.type() == CV_8UC1 && warped.type() == CV_8UC1 && pull.type() == CV_32FC2);
   const cv::Rect frame(0, 0, image.cols, image.rows);
@@ -85,15 +85,7 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
       ColourModel fg = global_foreground, bg = global_background;
       if (rs.area() > 0) {
         const cv::Mat img = previous(rs), m = previous_mask(rs);
-        // New matrices (assigning an expression to a view would write into the mask).
-        cv::Mat fm, bm;
-        if (sample_ok.empty()) {
-          fm = m.clone();
-          bm = ~m;
-        } else {
-          cv::bitwise_and(m, sample_ok(rs), fm);
-          cv::bitwise_and(~m, sample_ok(rs), bm);
-        }
+        const cv::Mat fm = m.clone(), bm = m == 0;
         const int nf = cv::countNonZero(fm), nb = cv::countNonZero(bm);
         if (nf >= o.min_samples)
           fg = fit_colour_model(colour_samples(img, fm, 2000), o.components, seed + 2 * k);
@@ -103,7 +95,7 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
       // Colour confidence: how well these models tell the previous frame's own labels,
       // weighted towards the outline (SnapCut's f_c).
       double fc = 0;
-      if (rs.area() > 0) {
+      if (o.mix_shape && rs.area() > 0) {
         double num = 0, den = 0;
         for (int y = rs.y; y < rs.y + rs.height; ++y) {
           const cv::Vec3b* p = previous.ptr<cv::Vec3b>(y);
@@ -137,7 +129,7 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
           const cv::Vec3f c(p[x][0], p[x][1], p[x][2]);
           const double lo = std::max(-8.0, std::min(8.0, fg.log_likelihood(c) - bg.log_likelihood(c)));
           const float pc = sigmoid(lo);
-          const float fs = (ok && !ok[x]) ? 0.f : static_cast<float>(1 - std::exp(-d[x] * d[x] * inv_s2));
+          const float fs = (!o.mix_shape || (ok && !ok[x])) ? 0.f : static_cast<float>(1 - std::exp(-d[x] * d[x] * inv_s2));
           const float pf = fs * (w[x] ? 1.f : 0.f) + (1 - fs) * pc;
           // Nearer window centres count more (SnapCut's 1 / (|x - c| + eps)).
           const double dx = rt.x + x - ct.x, dy = rt.y + y - ct.y;

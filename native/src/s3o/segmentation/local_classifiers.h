@@ -20,6 +20,9 @@ struct LocalClassifierOptions {
   double sigma_min = 2;       // shape-prior width where colour does not separate (pixels)
   double confidence_cutoff = 0.85;  // colour confidence below which the shape rules
   int min_samples = 20;       // fewer pixels of one class in a window: use the global model
+  // Mix shape and colour by the colour confidence (SnapCut's probability); off, the
+  // probability is the colour's alone and the confidence is not computed (quicker).
+  bool mix_shape = true;
 };
 
 struct LocalProbability {
@@ -33,15 +36,12 @@ struct LocalProbability {
 // `image`, `warped`: frame t and the previous mask warped onto it; `pull`: the flow from
 // t to s (CV_32FC2); `global_*`: colour models used where a window lacks samples of a class;
 // `reliable` (CV_8UC1 or empty): where it is 0 the flow failed its consistency check, so
-// the warped shape says nothing there and colour decides; `sample_ok` (CV_8UC1 or empty,
-// frame s): pixels of frame s whose label may train the local models (0 = its label
-// contradicts the marked frame's colour models, so it is likely an earlier mistake).
+// the warped shape says nothing there and colour decides.
 LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previous_mask,
                                    const cv::Mat& image, const cv::Mat& warped, const cv::Mat& pull,
                                    const ColourModel& global_foreground,
                                    const ColourModel& global_background,
                                    const LocalClassifierOptions& options, uint64_t seed,
-                                   const cv::Mat& reliable = cv::Mat(),
-                                   const cv::Mat& sample_ok = cv::Mat());
+                                   const cv::Mat& reliable = cv::Mat());
 
 }  // namespace s3o

@@ -59,10 +59,11 @@ cv::Mat motion_log_odds(const cv::Mat& pull, const cv::Mat& warped, const Motion
         const double iw = std::abs(w) > 1e-9 ? 1.0 / w : 0.0;
         const double bx = (H(0, 0) * px + H(0, 1) * py + H(0, 2)) * iw;
         const double by = (H(1, 0) * px + H(1, 1) * py + H(1, 2)) * iw;
-        const double ds = (tx - sx) * (tx - sx) + (ty - sy) * (ty - sy);
+        double ds = (tx - sx) * (tx - sx) + (ty - sy) * (ty - sy);
         const double db = (tx - bx) * (tx - bx) + (ty - by) * (ty - by);
         const double gap = std::hypot(sx - bx, sy - by);
         const double sigma = o.noise + o.relative * gap;
+        if (o.outlier > 0) ds = std::min(ds, o.outlier * o.outlier * sigma * sigma);
         const double v = (db - ds) / (2 * sigma * sigma);
         l[x] = static_cast<float>(std::max(-lim, std::min(lim, v)));
       }

@@ -16,6 +16,10 @@ struct MotionCueOptions {
   double relative = 0.25; // plus this fraction of the two models' disagreement
   double limit = 4.0;     // largest log-odds the cue gives either way
   int grid = 4;           // flow vectors sampled every `grid` pixels for the fits
+  // A part of the subject may move unlike the body's affine map (a fast limb): a flow
+  // this many pixels (times sigma) from both models counts as subject, not as nearer
+  // one. 0 = off (every pixel votes for the nearer model).
+  double outlier = 0;
 };
 
 // Log-odds (CV_32F, frame size; > 0: moves like the subject) from the flow `pull`

@@ -68,12 +68,15 @@ bool sections_of(const ArticulatedModel& model, int b, const std::vector<int>& p
 
 }  // namespace
 
-nlohmann::json SkeletonHistory::to_json() const { return {{"end_extent", end_extent}}; }
+nlohmann::json SkeletonHistory::to_json() const {
+  return {{"end_extent", end_extent}, {"jointed", jointed}};
+}
 
 SkeletonHistory SkeletonHistory::from_json(const nlohmann::json& j) {
   SkeletonHistory h;
   try {
     if (j.contains("end_extent")) h.end_extent = j.at("end_extent").get<std::map<std::string, double>>();
+    if (j.contains("jointed")) h.jointed = j.at("jointed").get<std::set<std::string>>();
   } catch (const nlohmann::json::exception& e) {
     throw InputError(std::string("the skeleton history is damaged (") + e.what() + ")");
   }

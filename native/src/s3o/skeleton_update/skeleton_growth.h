@@ -17,6 +17,7 @@
 #pragma once
 
 #include <map>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -29,6 +30,10 @@ namespace s3o {
 
 struct SkeletonHistory {
   std::map<std::string, double> end_extent;  // leaf bone name -> initial extent, canonical units
+  // Names of the bones that came out of a new joint (both sections of every bone
+  // create_joints() split), so that with SkeletonUpdateOptions::split_once they are not
+  // cut again by later calls (skeleton_update.cc).
+  std::set<std::string> jointed;
 
   nlohmann::json to_json() const;
   // Throws InputError for a damaged history.

@@ -110,7 +110,17 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
   if (options.grow) take(grow_skeleton(current, &result.history, options));
   if (measure && options.merge) take(merge_bones(current, remap_evidence(evidence, origin), options));
   // Bones merged just now have no evidence of their own, so they are not split again.
-  if (measure && options.split) take(create_joints(current, remap_evidence(evidence, origin), options));
+  if (measure && options.split) {
+    std::vector<uint8_t> skip(current.skeleton.size(), 0);
+    if (options.split_once)
+      for (int b = 0; b < current.skeleton.size(); ++b)
+        skip[b] = result.history.jointed.count(current.skeleton.bones[b].name) > 0;
+    SkeletonEdit edit = create_joints(current, remap_evidence(evidence, origin), options, skip);
+    // The sections of the bones split just now are the bones without an origin.
+    for (int b = 0; b < edit.model.skeleton.size(); ++b)
+      if (edit.origin[b] < 0) result.history.jointed.insert(edit.model.skeleton.bones[b].name);
+    take(std::move(edit));
+  }
   if (options.joints) take(update_joints(current, options).edit);
   if (options.upsample) take(upsample_skeleton(current, options));
   progress.check();

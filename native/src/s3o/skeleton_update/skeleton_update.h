@@ -40,7 +40,8 @@ struct DebugPicture {
 
 struct SkeletonUpdateResult {
   ArticulatedModel model;
-  // The end parts' initial extents, to pass to the next call (skeleton_growth.h).
+  // The end parts' initial extents and the bones that came out of a new joint, to pass to
+  // the next call (skeleton_growth.h).
   SkeletonHistory history;
   // Whether the skeleton changed: its structure (bones added, removed or re-parented), or
   // a joint moved by more than joint_tolerance of the skeleton's extent. The paper stops

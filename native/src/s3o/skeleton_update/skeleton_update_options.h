@@ -67,6 +67,13 @@ struct SkeletonUpdateOptions {
   // fit slipped cannot fake a bend.
   double length_threshold = 0.1;
   double length_step_limit = 0.1;
+  // A bone that came out of a new joint (either section) gets no further joint in later
+  // calls (the history remembers them, skeleton_growth.h). The paper does not say; we
+  // measured on the rendered creature that the flow-tracked length of the two rigid halves
+  // of a leg split at its knee still varies by 15-36% (thin, fast, overlapping legs give
+  // noisy flow), above any t_d that still finds the knees, so that every M-step cut each
+  // leg again (4-5 bones against 2 true). Growth and merging are not limited by it.
+  bool split_once = true;
   // The head-end and tail-end vertex groups of a part are the first and last
   // length_group_fraction of its rigid core's extent along the bone, each needing at least
   // min_group_vertices visible vertices in a frame pair, and a projected distance of at

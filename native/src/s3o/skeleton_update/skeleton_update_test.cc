@@ -471,6 +471,25 @@ TEST(SkeletonUpdateJoints, TheMStepGivesTheBendingBoneAJoint) {
   EXPECT_LT(posed_change(fitted, s.truth), 0.5 * posed_change(s.model, s.truth));
 }
 
+TEST(SkeletonUpdateJoints, ABoneThatCameOutOfANewJointIsNotCutAgain) {
+  BendScene s = bend_scene(1.4);
+  const SkeletonUpdateResult first = skeleton_update(s.model, s.footage, s.flow, quiet());
+  ASSERT_EQ(first.bones_after, 3);
+  // Both sections of the split bone are remembered; the rigid root is not.
+  EXPECT_EQ(first.history.jointed.size(), 2u);
+  EXPECT_EQ(first.history.jointed.count(s.model.skeleton.bones[1].name), 1u);
+  EXPECT_EQ(first.history.jointed.count(s.model.skeleton.bones[0].name), 0u);
+  EXPECT_EQ(SkeletonHistory::from_json(first.history.to_json()).jointed, first.history.jointed);
+  // The same bending bone, already the product of a joint: left alone, unless asked.
+  SkeletonHistory history;
+  history.jointed.insert(s.model.skeleton.bones[1].name);
+  const SkeletonUpdateResult again = skeleton_update(s.model, s.footage, s.flow, history, quiet());
+  EXPECT_EQ(again.bones_after, 2);
+  SkeletonUpdateOptions repeat = quiet();
+  repeat.split_once = false;
+  EXPECT_EQ(skeleton_update(s.model, s.footage, s.flow, history, repeat).bones_after, 3);
+}
+
 TEST(SkeletonUpdateJoints, OnlyAReversibleLengthChangeCounts) {
   // Three bones' per-frame log length changes: a drift one way (the flow's bias), a flex and
   // extension, and one slipped frame.

@@ -51,9 +51,13 @@ Contract: PCK-T within 0.5 points of pckt.py, for a bundle and for `--zero`.
 {table}
 
 PCK-T agrees exactly: the vectorised rasteriser reproduces pckt.py's face ids and barycentrics
-pixel for pixel. mIoU differs slightly on purpose: pckt.py fills silhouettes with
-`cv2.fillPoly`, which samples pixel (x, y) at the point (x, y), half a pixel off the bundle's
-convention (pixel centres at +0.5) that our rasteriser, and the masks of rendered clips, follow.
+pixel for pixel. mIoU differs: pckt.py draws the silhouette with one `cv2.fillPoly` over all
+projected triangles, which fills by the even-odd rule, so wherever two faces overlap (the
+front and back of any closed mesh) the coverage cancels; on an open dome like this bundle's
+the difference is small (it also samples pixel (x, y) at the point (x, y), half a pixel off
+the bundle's convention), on a real closed reconstruction it is large (a cube keeps 11% of
+its silhouette; see tests/evaluation/test_eval_reference_silhouette.py). Ours is the z-buffer
+coverage, the same rasteriser PCK-T uses in both tools.
 Our time includes the 3D metrics where there is truth (none here) and rasterising every frame
 for the IoU; pckt.py rasterises only annotated frames with a per-face Python loop, which grows
 with the mesh (0.1 s against 1.3 s per frame on the 16843-face horse)."""

@@ -1,0 +1,129 @@
+"""Masks from a box (issue 8) in the add-on: the arithmetic of a rectangle dragged over the
+camera view, the Mark Subject operator, and phases that make their masks from the box first.
+
+blender -b --factory-startup --python-exit-code 1 --python blender_tests/test_box.py
+
+With a pure-Python stand-in for s3o_native (common.fake_native), so it checks the add-on's
+part: the box reaches the native `masks` call in footage pixels, the phases read the masks it
+wrote, a second run finds everything in the cache, and bad boxes are refused with a sentence.
+(The drag itself, in a real window, is in test_ui.py.)
+"""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402
+
+import bpy  # noqa: E402
+
+
+def body(c):
+    tmp = common.tmpdir("s3o-box-")
+    os.environ["S3O_FAKE_BUNDLE"] = common.make_bundle(os.path.join(tmp, "src"), frames=6,
+                                                       chain=2, legs=1)
+    os.environ["S3O_FAKE_STEPS"], os.environ["S3O_FAKE_DELAY"] = "3", "0.0"
+    fdir, _ = common.make_clip(os.path.join(tmp, "clip"), frames=6, size=(160, 120))
+    s3o = common.install_addon(native="none", extra_files={"s3o_native.py": common.fake_native()})
+    fake = sys.modules["s3o.s3o_native"]
+    box = s3o.box
+
+    # 1. Region to footage pixels. A camera frame 320x240 in the region, from (40, 30): the
+    #    region's y grows upwards, the footage's downwards.
+    rect = box.frame_rect([(360, 270), (360, 30), (40, 30), (40, 270)])
+    c.check(rect == (40, 30, 360, 270), f"frame rect from its corners: {rect}")
+    u, v = box.region_to_footage((40, 270), rect, (160, 120))
+    c.check(abs(u) < 1e-9 and abs(v) < 1e-9, f"the frame's top-left is pixel (0, 0): {(u, v)}")
+    u, v = box.region_to_footage((200, 150), rect, (160, 120))
+    c.check(abs(u - 80) < 1e-9 and abs(v - 60) < 1e-9, f"its centre is (80, 60): {(u, v)}")
+    b = box.drag_to_box((360, 30), (200, 150), rect, (160, 120))
+    c.check(all(abs(p - q) < 1e-9 for p, q in zip(b, (80, 60, 160, 120))),
+            f"a drag from bottom-right to the centre: {b}")
+    b = box.drag_to_box((0, 0), (200, 150), rect, (160, 120))
+    c.check(all(abs(p - q) < 1e-9 for p, q in zip(b, (0, 60, 80, 120))),
+            f"a drag beyond the frame is clipped to it: {b}")
+    back = box.box_to_region((80, 60, 160, 120), rect, (160, 120))
+    c.check(all(abs(p - q) < 1e-9 for p, q in zip(back, (200, 30, 360, 150))),
+            f"and drawn back where it was dragged: {back}")
+    for start, end, why in (((100, 100), (100.5, 200), "a line"),
+                            ((0, 0), (20, 20), "outside the frame")):
+        try:
+            box.drag_to_box(start, end, rect, (160, 120))
+            c.check(False, f"a drag over {why} is refused")
+        except ValueError as e:
+            c.check("covers nothing" in str(e), f"{why}: {e}")
+    try:
+        box.frame_rect([(0, 0), None, (1, 1), (2, 2)])
+        c.check(False, "a frame partly behind the view is refused")
+    except ValueError as e:
+        c.check("camera" in str(e), f"frame behind the view: {e}")
+
+    # 2. The operator stores the box (as a drag ends, or from a script).
+    s = bpy.context.scene.s3o
+    s.footage = fdir
+    bpy.ops.s3o.import_footage()
+    r = bpy.ops.s3o.mark_subject(box=(30, 20, 110, 100), frame=2)
+    c.check(r == {"FINISHED"} and s.mask_source == "BOX" and tuple(s.box) == (30, 20, 110, 100)
+            and s.box_frame == 2, f"Mark Subject stores the box: {r} {tuple(s.box)} {s.box_frame}")
+    for bad, why in (((50, 50, 50, 90), "covers nothing"), ((500, 400, 600, 450), "outside")):
+        try:
+            r = bpy.ops.s3o.mark_subject(box=bad, frame=0)
+        except RuntimeError as e:  # an operator's ERROR report reaches a script as this
+            r = str(e)
+        c.check(why in str(r),
+                f"a box that {why} is refused with a sentence: {r}")
+        c.check(tuple(s.box) == (30, 20, 110, 100), "and the old box is kept")
+    text = common.draw_panel(s3o.ui.S3O_PT_footage, bpy.context)
+    c.check("Frame 2: (30, 20) to (110, 100)" in text.text() and
+            text.buttons("s3o.mark_subject"), f"the panel shows the box: {text.text()!r}")
+
+    # 3. Phases from the box: masks first, then the phases on the masks it wrote.
+    blend = os.path.join(tmp, "shot.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    job, bundle_dir = s3o.operators.make_job(bpy.context, "all")
+    c.check([st.name for st in job.steps] == ["masks", "preprocess", "coarse", "fine"],
+            f"masks come first: {[st.name for st in job.steps]}")
+    job.run()
+    snap = job.snapshot()
+    c.check(snap["state"] == "done", f"the job ends: {snap['state']} {snap['error']}")
+    calls = dict(fake.CALLS)
+    c.check(calls["masks"]["box"] == [30, 20, 110, 100] and calls["masks"]["box_frame"] == 2,
+            f"the box reaches the native call in footage pixels: {calls.get('masks')}")
+    masks_out = calls["masks"]["out"]
+    c.check(len(os.listdir(masks_out)) == 6, "a mask per frame was written")
+    c.check(job.steps[1].kwargs["masks"] == masks_out, "the phases read the masks made from the box")
+    fake.CALLS.clear()
+    job2, bundle_dir2 = s3o.operators.make_job(bpy.context, "all")
+    job2.run()
+    c.check(job2.snapshot()["from_cache"] == ["masks", "preprocess", "coarse", "fine"] and
+            not fake.CALLS and bundle_dir2 == bundle_dir,
+            f"a second run finds every step in the cache: {job2.snapshot()['from_cache']}")
+    s.box = (30, 20, 120, 100)
+    job3, bundle_dir3 = s3o.operators.make_job(bpy.context, "all")
+    c.check(bundle_dir3 != bundle_dir, "another box is another result")
+    s.mask_source = "FILES"
+    s.masks = ""
+    try:
+        s3o.operators.make_job(bpy.context, "all")
+        c.check(False, "without masks or a box nothing runs")
+    except s3o.phases.PlanError as e:
+        c.check("masks" in str(e) and "box" in str(e), f"no masks and no box: {e}")
+
+    # 4. batch.py's --box reaches the same path (argument checks only; test_batch runs clips).
+    sys.path.insert(0, os.path.join(common.REPO, "scripts"))
+    import batch
+    a = batch.parse(["--footage", fdir, "--box", "30,20,110,100", "--box-frame", "2",
+                     "--out", os.path.join(tmp, "b.blend")])
+    c.check(a.box == (30.0, 20.0, 110.0, 100.0) and a.box_frame == 2, f"--box parsed: {a.box}")
+    for argv, want in ((["--footage", fdir, "--box", "1,2,3", "--out", "x.blend"], "four numbers"),
+                       (["--footage", fdir, "--box", "1,2,3,4", "--masks", fdir, "--out", "x.blend"],
+                        "not both")):
+        try:
+            batch.parse(argv)
+            c.check(False, f"{argv} is refused")
+        except batch.BatchError as e:
+            c.check(want in str(e), f"{' '.join(argv[2:4])}: {e}")
+    common.forget_addon()
+    common.rmtree(tmp)
+
+
+common.run_test("test_box", body)

@@ -1,0 +1,176 @@
+#include "s3o/segmentation/box_segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <opencv2/imgproc.hpp>
+
+#include "s3o/segmentation/colour_model.h"
+#include "s3o/segmentation/graph_cut.h"
+#include "s3o/segmentation/mask_ops.h"
+#include "s3o/segmentation/motion_cue.h"
+
+namespace s3o {
+
+namespace {
+
+// Colour samples per model: enough for the Gaussians, few enough to be quick.
+constexpr int kSamples = 4000;
+// Colour log-odds beyond this say nothing more.
+constexpr double kColourLimit = 30;
+
+cv::Mat region(cv::Size size, const cv::Rect& r) {
+  cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
+  m(r).setTo(255);
+  return m;
+}
+
+// Ranks of `values` in [0, 1] (1 = the largest), added into `score` times `weight`.
+void add_ranks(std::vector<std::pair<float, int>>& values, float weight, std::vector<float>* score) {
+  std::stable_sort(values.begin(), values.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  const float n = static_cast<float>(std::max<size_t>(1, values.size() - 1));
+  for (size_t j = 0; j < values.size(); ++j)
+    (*score)[values[j].second] += weight * static_cast<float>(j) / n;
+}
+
+cv::Mat finish(cv::Mat mask, const cv::Mat& strokes) {
+  const double area = std::max(1, cv::countNonZero(mask));
+  keep_pieces(mask, cv::Mat(), 0, 0.01 * area);
+  if (!strokes.empty()) {
+    mask.setTo(255, strokes == kCutSubject);
+    mask.setTo(0, strokes == kCutBackground);
+  }
+  return mask;
+}
+
+cv::Mat segment_grabcut(const cv::Mat& image, const cv::Rect& box, const cv::Mat& strokes,
+                        const BoxSegmentationOptions& o, const Progress& progress) {
+  cv::Mat gc(image.size(), CV_8UC1, cv::Scalar(cv::GC_BGD));
+  gc(box).setTo(cv::GC_PR_FGD);
+  if (!strokes.empty()) {
+    gc.setTo(cv::GC_FGD, strokes == kCutSubject);
+    gc.setTo(cv::GC_BGD, strokes == kCutBackground);
+  }
+  cv::Mat bgd, fgd;
+  // GrabCut's k-means draws from OpenCV's thread-local generator: seed it. One iteration
+  // per call (the later ones continue from the models learned) so cancel is checked often.
+  cv::theRNG() = cv::RNG(o.seed);
+  for (int i = 0; i < o.iterations; ++i) {
+    progress.check();
+    cv::grabCut(image, gc, cv::Rect(), bgd, fgd, 1, i == 0 ? cv::GC_INIT_WITH_MASK : cv::GC_EVAL);
+  }
+  return finish((gc & 1) * 255, strokes);
+}
+
+cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                         const cv::Mat& strokes, const BoxSegmentationOptions& o,
+                         const Progress& progress) {
+  const cv::Mat& image = frames[frame];
+  const cv::Rect all(0, 0, image.cols, image.rows);
+  // The background that matters is the near one: work in the box grown by half its size.
+  const int gx = box.width / 2 + 8, gy = box.height / 2 + 8;
+  const cv::Rect roi =
+      cv::Rect(box.x - gx, box.y - gy, box.width + 2 * gx, box.height + 2 * gy) & all;
+  cv::Mat near_outside = region(image.size(), roi);
+  near_outside(box).setTo(0);
+
+  cv::Mat fixed(image.size(), CV_8UC1, cv::Scalar(kCutBackground));
+  fixed(box).setTo(kCutFree);
+  if (!strokes.empty()) {
+    fixed.setTo(kCutSubject, strokes == kCutSubject);
+    fixed.setTo(kCutBackground, strokes == kCutBackground);
+  }
+
+  // Motion against the background, in units of the background's own residual: the flow to
+  // the neighbour frame, the background's homography fitted around the box.
+  cv::Mat motion, residual;
+  const int T = static_cast<int>(frames.size());
+  if (o.motion_weight > 0 && T > 1) {
+    const cv::Mat pull = compute_flow(image, frames[frame + 1 < T ? frame + 1 : frame - 1], o.flow);
+    progress.check();
+    residual = background_motion_residual(pull, near_outside);
+    if (!residual.empty()) {
+      std::vector<float> r;
+      for (int y = roi.y; y < roi.y + roi.height; y += 2)
+        for (int x = roi.x; x < roi.x + roi.width; x += 2)
+          if (near_outside.at<uchar>(y, x)) r.push_back(residual.at<float>(y, x));
+      double noise = 1;
+      if (!r.empty()) {
+        std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+        noise = std::max(1.0, 2.0 * r[r.size() / 2]);
+      }
+      // One-sided: moving against the background says subject (up to +4); moving with it
+      // says background only weakly (down to -2), since a subject may stand still.
+      motion = (residual - noise) * (1.0 / noise);
+      cv::max(motion, -2.0, motion);
+      cv::min(motion, 4.0, motion);
+    }
+  }
+
+  // The first subject model: the part of the box least like the background around it.
+  cv::Mat mask = region(image.size(), box);
+  if (o.seed_fraction > 0) {
+    const ColourModel near_bg = fit_colour_model(colour_samples(image, near_outside, 2 * kSamples),
+                                                 o.background_components, o.seed + 5);
+    std::vector<std::pair<float, int>> colour, moving;
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const cv::Vec3b* p = image.ptr<cv::Vec3b>(y);
+      for (int x = box.x; x < box.x + box.width; ++x) {
+        const int i = (y - box.y) * box.width + (x - box.x);
+        colour.emplace_back(-static_cast<float>(near_bg.log_likelihood(cv::Vec3f(p[x][0], p[x][1], p[x][2]))), i);
+        if (!residual.empty()) moving.emplace_back(residual.at<float>(y, x), i);
+      }
+    }
+    std::vector<float> score(box.area(), 0.f);
+    add_ranks(colour, 1.f, &score);
+    if (!moving.empty()) add_ranks(moving, static_cast<float>(o.motion_weight), &score);
+    std::vector<float> sorted = score;
+    const size_t m = static_cast<size_t>(std::lround((1 - std::min(1.0, o.seed_fraction)) * (sorted.size() - 1)));
+    std::nth_element(sorted.begin(), sorted.begin() + m, sorted.end());
+    const float threshold = sorted[m];
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      uchar* mm = mask.ptr<uchar>(y);
+      for (int x = box.x; x < box.x + box.width; ++x)
+        mm[x] = score[(y - box.y) * box.width + (x - box.x)] >= threshold ? 255 : 0;
+    }
+  }
+  if (!strokes.empty()) {
+    mask.setTo(255, strokes == kCutSubject);
+    mask.setTo(0, strokes == kCutBackground);
+  }
+
+  for (int it = 0; it < o.iterations; ++it) {
+    progress.check();
+    const uint64_t seed = o.seed + 17 * static_cast<uint64_t>(it);
+    const ColourModel fg = fit_colour_model(colour_samples(image, mask, kSamples),
+                                            o.subject_components, seed);
+    const ColourModel bg = fit_colour_model(colour_samples(image, mask == 0, 2 * kSamples),
+                                            o.background_components, seed + 1);
+    if (fg.empty() || bg.empty()) break;
+    cv::Mat lo = colour_log_odds(image, roi, fg, bg, kColourLimit);
+    if (!motion.empty()) lo += o.motion_weight * motion(roi);
+    const cv::Mat cut = graph_cut(image(roi), lo, fixed(roi), o.smoothness);
+    cv::Mat next = cv::Mat::zeros(image.size(), CV_8UC1);
+    cut.copyTo(next(roi));
+    if (cv::countNonZero(next) == 0) break;  // keep the last non-empty labelling
+    mask = next;
+  }
+  return finish(mask, strokes);
+}
+
+}  // namespace
+
+cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                    const cv::Mat& strokes, const BoxSegmentationOptions& options,
+                    const Progress& progress) {
+  CV_Assert(frame >= 0 && frame < static_cast<int>(frames.size()));
+  const cv::Mat& image = frames[frame];
+  CV_Assert(image.type() == CV_8UC3 && box.area() > 0 &&
+            (box & cv::Rect(0, 0, image.cols, image.rows)) == box);
+  if (options.method == "grabcut") return segment_grabcut(image, box, strokes, options, progress);
+  return segment_iterated(frames, frame, box, strokes, options, progress);
+}
+
+}  // namespace s3o

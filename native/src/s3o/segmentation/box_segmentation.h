@@ -1,0 +1,42 @@
+// The subject on the marked frame, from the user's box (and strokes).
+//
+// "grabcut": cv::grabCut initialised with the box (Rother et al. 2004).
+// "iterated" (the default, it measured better on DAVIS): the same alternation of colour
+// models and graph cut, but (1) the first subject model comes from the part of the box
+// least like the background around it, in colour and in motion against the background,
+// since a loose box holds much background that GrabCut would otherwise keep; (2) more
+// Gaussians for the background, which is the more varied; (3) the motion cue: what moves
+// against the background's homography (to the neighbour frame) is likelier subject.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "s3o/core/progress.h"
+#include "s3o/flow/flow.h"
+
+namespace s3o {
+
+struct BoxSegmentationOptions {
+  std::string method = "iterated";  // "iterated" or "grabcut"
+  int iterations = 5;
+  int subject_components = 5;        // Gaussians of the subject's colour model
+  int background_components = 8;     // and of the background's ("iterated")
+  double seed_fraction = 0.4;        // of the box that seeds the subject model; 0 = all
+  double motion_weight = 0.5;        // of the motion cue ("iterated"); 0 = off
+  double smoothness = 20;            // graph-cut smoothness ("iterated"; GrabCut's is 50)
+  FlowOptions flow;
+  uint64_t seed = 0;
+};
+
+// `frames`: T x CV_8UC3; `frame`: the marked one; `box`: working pixels inside the frame;
+// `strokes`: empty or CV_8UC1 of CutLabel (graph_cut.h) for this frame. Returns CV_8UC1
+// 0/255: the largest piece with small holes filled, the strokes obeyed.
+cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                    const cv::Mat& strokes, const BoxSegmentationOptions& options,
+                    const Progress& progress = {});
+
+}  // namespace s3o

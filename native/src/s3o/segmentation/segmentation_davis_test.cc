@@ -1,0 +1,40 @@
+// Segmentation on DAVIS footage (../shared/data): a box from the first frame's true mask,
+// masks scored against the DAVIS masks. Only the first frames of one clip, to stay quick;
+// the full figures are the segmentation section of scripts/bench.
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "s3o/core/files.h"
+#include "s3o/segmentation/frames.h"
+#include "s3o/segmentation/segmentation.h"
+#include "s3o/segmentation/test_clips.h"
+
+namespace s3o {
+
+TEST(SegmentationDavis, DogFromTheFirstFramesBox) {
+  const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/dog";
+  if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
+  constexpr int kFrames = 12;
+  FrameSequence seq = read_frames(clip + "/frames", 480);
+  seq.frames.resize(kFrames);
+  const auto files = list_files(clip + "/masks");
+  std::vector<cv::Mat> truth;
+  for (int t = 0; t < kFrames; ++t) {
+    cv::Mat m = cv::imread(files[t], cv::IMREAD_GRAYSCALE) > 0, small;
+    cv::resize(m, small, seq.working_size, 0, 0, cv::INTER_AREA);
+    truth.push_back(small > 127);
+  }
+  const cv::Rect r = cv::boundingRect(cv::imread(files[0], cv::IMREAD_GRAYSCALE) > 0);
+  SegmentationOptions o;
+  o.box_x0 = r.x, o.box_y0 = r.y, o.box_x1 = r.x + r.width, o.box_y1 = r.y + r.height;
+  const auto masks = segment_video(seq.frames, seq.original_size, o);
+  double sum = 0;
+  for (int t = 0; t < kFrames; ++t) sum += testing::iou(masks[t], truth[t]);
+  EXPECT_GT(sum / kFrames, 0.75);
+  EXPECT_GT(testing::iou(masks[0], truth[0]), 0.8);
+}
+
+}  // namespace s3o

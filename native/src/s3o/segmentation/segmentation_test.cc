@@ -1,0 +1,246 @@
+#include "s3o/segmentation/segmentation.h"
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "s3o/core/error.h"
+#include "s3o/core/files.h"
+#include "s3o/core/testing.h"
+#include "s3o/footage/footage.h"
+#include "s3o/segmentation/test_clips.h"
+
+namespace s3o {
+namespace {
+
+// The box just holding the mask's pixels, in continuous pixels.
+void box_around(const cv::Mat& mask, SegmentationOptions* o, int margin = 3) {
+  const cv::Rect r = cv::boundingRect(mask);
+  o->box_x0 = std::max(0, r.x - margin);
+  o->box_y0 = std::max(0, r.y - margin);
+  o->box_x1 = std::min(mask.cols, r.x + r.width + margin);
+  o->box_y1 = std::min(mask.rows, r.y + r.height + margin);
+}
+
+SegmentationOptions options_for(const testing::SyntheticClip& clip, int frame = 0) {
+  SegmentationOptions o;
+  o.working_size = 0;
+  box_around(clip.masks[frame], &o);
+  o.box_frame = frame;
+  return o;
+}
+
+double mean_iou(const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double sum = 0;
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i) sum += testing::iou(a[i], b[i]);
+  return a.empty() ? 0 : sum / a.size();
+}
+
+// The message of the InputError `f` throws ("" when it throws none).
+template <typename F>
+std::string input_error(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Segmentation, SyntheticClipFromTheFirstFrame) {
+  const auto clip = testing::moving_subject(12, cv::Size(240, 160));
+  const SegmentationOptions o = options_for(clip);
+  const auto masks = segment_video(clip.frames, clip.frames[0].size(), o);
+  ASSERT_EQ(masks.size(), clip.frames.size());
+  for (const auto& m : masks) {
+    EXPECT_EQ(m.type(), CV_8UC1);
+    EXPECT_EQ(m.size(), clip.frames[0].size());
+  }
+  EXPECT_GT(testing::iou(masks[0], clip.masks[0]), 0.9);
+  EXPECT_GT(testing::iou(masks.back(), clip.masks.back()), 0.85);
+  EXPECT_GT(mean_iou(masks, clip.masks), 0.88);
+}
+
+TEST(Segmentation, BoxOnAMiddleFrameGoesBothWays) {
+  const auto clip = testing::moving_subject(11, cv::Size(240, 160));
+  const SegmentationOptions o = options_for(clip, 5);
+  const auto masks = segment_video(clip.frames, clip.frames[0].size(), o);
+  EXPECT_GT(testing::iou(masks.front(), clip.masks.front()), 0.85);
+  EXPECT_GT(testing::iou(masks.back(), clip.masks.back()), 0.85);
+  EXPECT_GT(mean_iou(masks, clip.masks), 0.88);
+}
+
+TEST(Segmentation, BoxInOriginalPixelsOfLargerFootage) {
+  // Working frames at half the original size: the box is given in original pixels.
+  const auto clip = testing::moving_subject(6, cv::Size(240, 160));
+  SegmentationOptions o = options_for(clip);
+  o.box_x0 *= 2, o.box_y0 *= 2, o.box_x1 *= 2, o.box_y1 *= 2;
+  const auto masks = segment_video(clip.frames, cv::Size(480, 320), o);
+  EXPECT_GT(mean_iou(masks, clip.masks), 0.85);
+}
+
+TEST(Segmentation, PropagatesAGivenKeyMask) {
+  const auto clip = testing::moving_subject(8, cv::Size(240, 160));
+  SegmentationOptions o;
+  o.working_size = 0;
+  const auto masks = propagate_masks(clip.frames, clip.frames[0].size(), 3, clip.masks[3], o);
+  EXPECT_EQ(cv::norm(masks[3], clip.masks[3], cv::NORM_INF), 0);
+  EXPECT_GT(mean_iou(masks, clip.masks), 0.9);
+}
+
+TEST(Segmentation, SameInputSameMasks) {
+  const auto clip = testing::moving_subject(6, cv::Size(200, 140));
+  const SegmentationOptions o = options_for(clip);
+  const auto a = segment_video(clip.frames, clip.frames[0].size(), o);
+  const auto b = segment_video(clip.frames, clip.frames[0].size(), o);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(cv::norm(a[i], b[i], cv::NORM_INF), 0) << i;
+}
+
+TEST(Segmentation, StrokesAreObeyed) {
+  const auto clip = testing::moving_subject(4, cv::Size(200, 140));
+  SegmentationOptions o = options_for(clip);
+  // A background stroke across the subject on frame 2, a foreground one off it on frame 3.
+  const cv::Rect r = cv::boundingRect(clip.masks[2]);
+  MaskStroke cut;
+  cut.frame = 2;
+  cut.foreground = false;
+  cut.radius = 3;
+  cut.points = {{r.x + r.width * 0.5, r.y + 0.0}, {r.x + r.width * 0.5, r.y + r.height - 1.0}};
+  MaskStroke add;
+  add.frame = 3;
+  add.radius = 4;
+  add.points = {{8, 130}};
+  o.strokes = {cut, add};
+  const auto masks = segment_video(clip.frames, clip.frames[0].size(), o);
+  const int cx = static_cast<int>(r.x + r.width * 0.5);
+  for (int y = r.y; y < r.y + r.height; ++y) EXPECT_EQ(masks[2].at<uchar>(y, cx), 0) << y;
+  EXPECT_EQ(masks[3].at<uchar>(130, 8), 255);
+}
+
+TEST(Segmentation, BoxThatCoversNothing) {
+  const auto clip = testing::moving_subject(3, cv::Size(160, 120));
+  SegmentationOptions o = options_for(clip);
+  o.box_x1 = o.box_x0;  // zero width
+  const std::string zero = input_error([&] { segment_video(clip.frames, clip.frames[0].size(), o); });
+  EXPECT_NE(zero.find("covers nothing"), std::string::npos) << zero;
+  o = options_for(clip);
+  std::swap(o.box_y0, o.box_y1);  // upside down
+  const std::string inverted = input_error([&] { o.Check(); });
+  EXPECT_NE(inverted.find("covers nothing"), std::string::npos) << inverted;
+  EXPECT_NE(inverted.find("--box"), std::string::npos) << inverted;
+}
+
+TEST(Segmentation, BoxOutsideTheFrame) {
+  const auto clip = testing::moving_subject(3, cv::Size(160, 120));
+  SegmentationOptions o = options_for(clip);
+  o.box_x1 = 400;
+  const std::string right = input_error([&] { segment_video(clip.frames, clip.frames[0].size(), o); });
+  EXPECT_NE(right.find("outside the 160x120 frame"), std::string::npos) << right;
+  o = options_for(clip);
+  o.box_y0 = -5;
+  EXPECT_NE(input_error([&] { segment_video(clip.frames, clip.frames[0].size(), o); }).find("outside"),
+            std::string::npos);
+}
+
+TEST(Segmentation, BoxOnAFrameThatDoesNotExist) {
+  const auto clip = testing::moving_subject(3, cv::Size(160, 120));
+  SegmentationOptions o = options_for(clip);
+  o.box_frame = 7;
+  const std::string late = input_error([&] { segment_video(clip.frames, clip.frames[0].size(), o); });
+  EXPECT_NE(late.find("frame 7"), std::string::npos) << late;
+  EXPECT_NE(late.find("3 frames (0 to 2)"), std::string::npos) << late;
+  o.box_frame = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("--box-frame"), std::string::npos);
+  o.box_frame = 0;
+  MaskStroke s;
+  s.frame = 9;
+  s.points = {{5, 5}};
+  o.strokes = {s};
+  EXPECT_NE(input_error([&] { segment_video(clip.frames, clip.frames[0].size(), o); }).find("stroke 1 is on frame 9"),
+            std::string::npos);
+}
+
+TEST(Segmentation, BadSettingsAreNamed) {
+  SegmentationOptions o;
+  o.box_x1 = o.box_y1 = 10;
+  o.method = "magic";
+  EXPECT_NE(input_error([&] { o.Check(); }).find("method 'magic'"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.max_area_change = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("area change"), std::string::npos);
+}
+
+TEST(Segmentation, ReportsProgressAndCancels) {
+  const auto clip = testing::moving_subject(6, cv::Size(160, 120));
+  const SegmentationOptions o = options_for(clip);
+  std::vector<double> fractions;
+  std::vector<std::string> phases;
+  Progress progress([&](const std::string& p, double f, const std::string&) {
+    phases.push_back(p);
+    fractions.push_back(f);
+  }, std::make_shared<CancelToken>());
+  segment_video(clip.frames, clip.frames[0].size(), o, progress);
+  ASSERT_GE(fractions.size(), clip.frames.size());
+  for (const auto& p : phases) EXPECT_EQ(p, "masks");
+  EXPECT_DOUBLE_EQ(fractions.back(), 1.0);
+  for (size_t i = 1; i < fractions.size(); ++i) EXPECT_GE(fractions[i], fractions[i - 1] - 1e-9);
+
+  auto token = std::make_shared<CancelToken>();
+  int calls = 0;
+  Progress cancelling([&](const std::string&, double, const std::string&) {
+    if (++calls == 3) token->cancel();
+  }, token);
+  EXPECT_THROW(segment_video(clip.frames, clip.frames[0].size(), o, cancelling), Cancelled);
+}
+
+TEST(Segmentation, MaskFolderFromFootageServesAsMasks) {
+  testing::TempDir dir;
+  const auto clip = testing::moving_subject(5, cv::Size(200, 140));
+  std::filesystem::create_directories(dir / "frames");
+  for (size_t i = 0; i < clip.frames.size(); ++i)
+    cv::imwrite(dir / ("frames/" + std::to_string(10000 + i).substr(1) + ".png"), clip.frames[i]);
+  SegmentationOptions o = options_for(clip);
+  o.working_size = 100;  // half size: masks come back at the original size
+  const MaskResult r = make_masks(dir / "frames", o);
+  ASSERT_EQ(r.masks.size(), 5u);
+  EXPECT_EQ(r.masks[0].size(), cv::Size(200, 140));
+  EXPECT_EQ(r.working_masks[0].size(), cv::Size(100, 70));
+  EXPECT_GT(testing::iou(r.masks[4], clip.masks[4]), 0.8);
+  write_mask_folder(dir / "masks", r.masks, "{}");
+  EXPECT_TRUE(is_s3o_folder(dir / "masks"));
+  EXPECT_TRUE(is_regular_file(dir / "masks/00004.png"));
+  // load_footage takes the folder as --masks (the record is a hidden file it skips).
+  FootageOptions f;
+  f.footage = dir / "frames";
+  f.masks = dir / "masks";
+  f.working_size = 0;
+  const Footage footage = load_footage(f);
+  EXPECT_EQ(footage.num_frames(), 5);
+  // A folder S3O did not write is never replaced.
+  std::filesystem::create_directories(dir / "mine");
+  std::ofstream(dir / "mine/notes.txt") << "mine";
+  EXPECT_THROW(write_mask_folder(dir / "mine", r.masks), InputError);
+  EXPECT_TRUE(is_regular_file(dir / "mine/notes.txt"));
+}
+
+TEST(Segmentation, FingerprintFollowsTheSettings) {
+  SegmentationOptions a;
+  a.box_x1 = a.box_y1 = 10;
+  SegmentationOptions b = a;
+  EXPECT_EQ(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b.box_frame = 1;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.smoothness = 3;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+}
+
+}  // namespace s3o
