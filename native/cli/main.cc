@@ -77,8 +77,8 @@ class Reporter {
   int last_percent_ = -100;
 };
 
-// "X0,Y0,X1,Y1" (original pixels) into the options' box; InputError naming --box.
-void parse_box(const std::string& text, s3o::SegmentationOptions* o) {
+// "X0,Y0,X1,Y1" (original pixels) as numbers; InputError naming --box.
+std::vector<double> parse_box(const std::string& text) {
   std::vector<double> v;
   std::stringstream s(text);
   std::string part;
@@ -88,17 +88,21 @@ void parse_box(const std::string& text, s3o::SegmentationOptions* o) {
       v.push_back(std::stod(part, &used));
       if (part.find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument(part);
     } catch (const std::exception&) {
-      throw s3o::InputError("the box '" + text +
-                            "' must be four numbers X0,Y0,X1,Y1 (pixels of the original frames)");
+      v.clear();
+      break;
     }
   }
   if (v.size() != 4)
     throw s3o::InputError("the box '" + text +
                           "' must be four numbers X0,Y0,X1,Y1 (pixels of the original frames)");
-  o->box_x0 = v[0];
-  o->box_y0 = v[1];
-  o->box_x1 = v[2];
-  o->box_y1 = v[3];
+  return v;
+}
+
+s3o::FlowOptions flow_options(const std::string& method, const std::string& dis_preset) {
+  s3o::FlowOptions f;
+  f.method = method;
+  f.dis_preset = dis_preset;
+  return f;
 }
 
 struct CommonArgs {
@@ -114,13 +118,8 @@ struct CommonArgs {
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::SegmentationOptions segmentation_options() const {
-    s3o::SegmentationOptions o;
-    parse_box(box, &o);
-    o.box_frame = box_frame;
-    o.working_size = working_size;
-    o.flow.method = flow;
-    o.flow.dis_preset = dis_preset;
-    return o;
+    return s3o::box_segmentation_options(parse_box(box), box_frame, working_size,
+                                         flow_options(flow, dis_preset));
   }
 
   // --masks, or the masks made from --box (and cached): the folder the phases read.
@@ -258,35 +257,18 @@ struct MaskArgs {
 int run_masks(const MaskArgs& a) {
   Reporter reporter(a.quiet);
   s3o::Progress progress(std::ref(reporter), g_cancel);
-  s3o::SegmentationOptions o;
-  parse_box(a.box, &o);
-  o.box_frame = a.box_frame;
-  o.working_size = a.working_size;
-  o.flow.method = a.flow;
-  o.flow.dis_preset = a.dis_preset;
-  o.Check();
+  const s3o::SegmentationOptions o = s3o::box_segmentation_options(
+      parse_box(a.box), a.box_frame, a.working_size, flow_options(a.flow, a.dis_preset));
   s3o::require(a.threads >= 0 && a.threads <= 256,
                "the thread count must be between 0 (all cores) and 256");
   s3o::set_thread_count(a.threads);
-  const s3o::MaskResult r = s3o::make_masks(a.footage, o, progress);
-  s3o::write_mask_folder(a.out, r.masks, s3o::segmentation_fingerprint(o));
+  const json summary = s3o::write_box_masks(a.footage, a.out, o, progress);
   reporter.finish();
-  std::vector<double> area;
-  for (const auto& m : r.masks)
-    area.push_back(static_cast<double>(cv::countNonZero(m)) / std::max(1, m.cols * m.rows));
-  const json summary = {{"masks", a.out},
-                        {"frames", r.masks.size()},
-                        {"original_size", {r.original_size.width, r.original_size.height}},
-                        {"working_size", {r.working_size.width, r.working_size.height}},
-                        {"box", {o.box_x0, o.box_y0, o.box_x1, o.box_y1}},
-                        {"box_frame", o.box_frame},
-                        {"area_fraction", area},
-                        {"seconds", r.seconds}};
   if (a.json_output) {
     std::cout << summary.dump() << std::endl;
   } else {
-    std::cout << "wrote " << r.masks.size() << " masks to " << a.out << " in " << r.seconds
-              << " s" << std::endl;
+    std::cout << "wrote " << summary["frames"].get<int>() << " masks to " << a.out << " in "
+              << summary["seconds"].get<double>() << " s" << std::endl;
   }
   return 0;
 }

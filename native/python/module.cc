@@ -284,19 +284,11 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   return o;
 }
 
-// The segmentation settings of a box (x0, y0, x1, y1) in original pixels on `box_frame`.
-s3o::SegmentationOptions box_options(const std::vector<double>& box, int box_frame, int working_size,
-                                     const std::string& flow, const std::string& dis_preset) {
-  if (box.size() != 4)
-    throw s3o::InputError("the box must be four numbers (x0, y0, x1, y1) in pixels of the original frames");
-  s3o::SegmentationOptions o;
-  o.box_x0 = box[0], o.box_y0 = box[1], o.box_x1 = box[2], o.box_y1 = box[3];
-  o.box_frame = box_frame;
-  o.working_size = working_size;
-  o.flow.method = flow;
-  o.flow.dis_preset = dis_preset;
-  o.Check();
-  return o;
+s3o::FlowOptions flow_options(const std::string& method, const std::string& dis_preset) {
+  s3o::FlowOptions f;
+  f.method = method;
+  f.dis_preset = dis_preset;
+  return f;
 }
 
 // Binds a phase: f(footage, masks, out, *, progress=None, cancel=None, **settings) -> dict.
@@ -316,9 +308,9 @@ void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
         std::optional<s3o::SegmentationOptions> seg;
         if (has_box) {
           const int box_frame = kw.contains("box_frame") ? kw["box_frame"].cast<int>() : 0;
-          seg = box_options(kw["box"].cast<std::vector<double>>(), box_frame,
-                            options.preprocess.footage.working_size, options.preprocess.flow.method,
-                            options.preprocess.flow.dis_preset);
+          seg = s3o::box_segmentation_options(kw["box"].cast<std::vector<double>>(), box_frame,
+                                              options.preprocess.footage.working_size,
+                                              options.preprocess.flow);
         }
         PythonProgress runner(progress, cancel);
         const s3o::PhaseResult r = runner.run([&](const s3o::Progress& pr) {
@@ -418,22 +410,15 @@ PYBIND11_MODULE(s3o_native, m) {
       [](const std::string& footage, const std::string& out, const std::vector<double>& box,
          int box_frame, int working_size, const std::string& flow, const std::string& dis_preset,
          int threads, py::object progress, std::shared_ptr<s3o::CancelToken> cancel) {
-        const s3o::SegmentationOptions o = box_options(box, box_frame, working_size, flow, dis_preset);
+        const s3o::SegmentationOptions o = s3o::box_segmentation_options(
+            box, box_frame, working_size, flow_options(flow, dis_preset));
         s3o::require(threads >= 0 && threads <= 256,
                      "the thread count must be between 0 (all cores) and 256");
         PythonProgress runner(progress, cancel);
-        const s3o::MaskResult r = runner.run([&](const s3o::Progress& pr) {
+        const json summary = runner.run([&](const s3o::Progress& pr) {
           s3o::set_thread_count(threads);
-          s3o::MaskResult result = s3o::make_masks(footage, o, pr);
-          s3o::write_mask_folder(out, result.masks, s3o::segmentation_fingerprint(o));
-          return result;
+          return s3o::write_box_masks(footage, out, o, pr);
         });
-        const json summary = {{"masks", out},
-                              {"frames", r.masks.size()},
-                              {"original_size", {r.original_size.width, r.original_size.height}},
-                              {"box", {o.box_x0, o.box_y0, o.box_x1, o.box_y1}},
-                              {"box_frame", o.box_frame},
-                              {"seconds", r.seconds}};
         return to_python(summary);
       },
       py::arg("footage"), py::arg("out"), py::kw_only(), py::arg("box"), py::arg("box_frame") = 0,
@@ -442,7 +427,7 @@ PYBIND11_MODULE(s3o_native, m) {
       "Make a mask for every frame of the footage from a box (x0, y0, x1, y1, pixels of the\n"
       "original frames) around the subject on frame box_frame (0-based), and write them as a\n"
       "mask folder at out (%05d.png, 0/255). Returns a dict: masks, frames, original_size,\n"
-      "box, box_frame, seconds.");
+      "working_size, box, box_frame, area_fraction (per frame), seconds.");
   m.def(
       "read_bundle",
       [](const std::string& path) {

@@ -1,10 +1,12 @@
 #include "s3o/pipeline/masks_cache.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
@@ -89,6 +91,23 @@ BoxMasks ensure_box_masks(const std::string& footage_path, const std::string& ca
   out.frames = static_cast<int>(r.masks.size());
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+nlohmann::json write_box_masks(const std::string& footage_path, const std::string& out,
+                               const SegmentationOptions& o, const Progress& progress) {
+  const MaskResult r = make_masks(footage_path, o, progress);
+  write_mask_folder(out, r.masks, segmentation_fingerprint(o));
+  std::vector<double> area;
+  for (const auto& m : r.masks)
+    area.push_back(static_cast<double>(cv::countNonZero(m)) / std::max(1, m.cols * m.rows));
+  return {{"masks", out},
+          {"frames", r.masks.size()},
+          {"original_size", {r.original_size.width, r.original_size.height}},
+          {"working_size", {r.working_size.width, r.working_size.height}},
+          {"box", {o.box_x0, o.box_y0, o.box_x1, o.box_y1}},
+          {"box_frame", o.box_frame},
+          {"area_fraction", area},
+          {"seconds", r.seconds}};
 }
 
 }  // namespace s3o

@@ -9,6 +9,8 @@
 
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "s3o/core/progress.h"
 #include "s3o/segmentation/segmentation.h"
 
@@ -32,5 +34,11 @@ std::string box_masks_entry(const std::string& footage_path, const std::string& 
 // does not exist, covering nothing, or on which nothing stands out.
 BoxMasks ensure_box_masks(const std::string& footage_path, const std::string& cache_dir,
                           const SegmentationOptions& options, const Progress& progress = {});
+
+// Makes the masks of `footage_path` (make_masks) and writes them as the mask folder `out`
+// (write_mask_folder). Returns the figures for people and --json: masks (the folder), frames,
+// original_size, working_size, box, box_frame, area_fraction (per frame), seconds.
+nlohmann::json write_box_masks(const std::string& footage_path, const std::string& out,
+                               const SegmentationOptions& options, const Progress& progress = {});
 
 }  // namespace s3o

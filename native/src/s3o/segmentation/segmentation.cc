@@ -262,6 +262,19 @@ void SegmentationOptions::CheckAgainst(cv::Size size, int num_frames) const {
   }
 }
 
+SegmentationOptions box_segmentation_options(const std::vector<double>& box, int box_frame,
+                                             int working_size, const FlowOptions& flow) {
+  require(box.size() == 4,
+          "the box must be four numbers X0,Y0,X1,Y1 (pixels of the original frames)");
+  SegmentationOptions o;
+  o.box_x0 = box[0], o.box_y0 = box[1], o.box_x1 = box[2], o.box_y1 = box[3];
+  o.box_frame = box_frame;
+  o.working_size = working_size;
+  o.flow = flow;
+  o.Check();
+  return o;
+}
+
 std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size original_size,
                                    const SegmentationOptions& o, const Progress& progress) {
   const Plan plan = make_plan(frames, original_size, o);

@@ -88,6 +88,12 @@ struct SegmentationOptions {
   void CheckAgainst(cv::Size original_size, int num_frames) const;
 };
 
+// The options of the box (x0, y0, x1, y1), in original pixels, drawn on `box_frame`, at
+// the working size and with the optical flow of the phases; the rest default. Checked
+// (InputError naming the problem), a box that is not four numbers included.
+SegmentationOptions box_segmentation_options(const std::vector<double>& box, int box_frame,
+                                             int working_size, const FlowOptions& flow);
+
 // Masks of every frame. `frames`: T x CV_8UC3 (BGR) at the working resolution of footage
 // whose original frames are `original_size` (scale = frames[0].cols / original_size.width).
 // Returns T x CV_8UC1 masks (0/255) at the working resolution. Reports phase "masks" and
