@@ -3,10 +3,13 @@ import os
 import stat
 import sys
 
+import pytest
 
 import eval_scenes as scenes
 from eval_common import LIB, PY, REPO, run
 from s3o_bench import cli, document, pipeline
+from s3o_bench import clips as clipmod
+from s3o_bench.sections import scaling
 
 
 def test_sections_have_a_name_a_one_line_title_and_run():
@@ -88,3 +91,29 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
     r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", out])
     assert r.returncode == 2 and "nosuch" in r.stderr
+
+
+def test_extra_arguments_reach_every_step(tmp_path):
+    fake = tmp_path / "s3o"
+    fake.write_text(f"#!{PY}\nimport sys\nprint(' '.join(sys.argv[1:]))\n")
+    fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
+    clip = clipmod.Clip("c", "folder", str(tmp_path))
+    info = {"available": True, "reason": "", "subcommands": ["reconstruct"]}
+    r = pipeline.run_clip(clip, str(fake), info, str(tmp_path / "work"), extra=["--merge-threshold", "0.9"])
+    assert r.status.startswith("no bundle")     # the stand-in writes none
+    log = (tmp_path / "work" / "reconstruct.log").read_text()
+    assert log.startswith("reconstruct --footage") and log.rstrip().endswith("--merge-threshold 0.9")
+
+
+def test_scaling_links_the_first_frames(tmp_path):
+    src = tmp_path / "clip"
+    for sub in ("frames", "masks"):
+        (src / sub).mkdir(parents=True)
+        for i in range(5):
+            (src / sub / f"{i:05d}.png").write_text(f"{sub} {i}")
+    part = scaling.first_frames(clipmod.Clip("clip", "rendered", str(src)), 3, str(tmp_path / "part"))
+    assert part.frames == 3 and part.footage == str(tmp_path / "part" / "frames")
+    assert sorted(os.listdir(part.masks)) == ["00000.png", "00001.png", "00002.png"]
+    assert (tmp_path / "part" / "frames" / "00002.png").read_text() == "frames 2"
+    with pytest.raises(RuntimeError, match="fewer than 9"):
+        scaling.first_frames(clipmod.Clip("clip", "rendered", str(src)), 9, str(tmp_path / "part"))

@@ -89,9 +89,10 @@ def bundle_ready(path):
                                                                  "faces.npy", "intrinsics.npy"))
 
 
-def run_clip(clip, s3o, cli, workdir, threads=2, timeout=None, keep_cache=False):
+def run_clip(clip, s3o, cli, workdir, threads=2, timeout=None, keep_cache=False, extra=()):
     """Runs `s3o reconstruct` (or the phases the CLI has, in order) on the clip into
-    workdir/bundle with the cache workdir/cache (fresh unless keep_cache)."""
+    workdir/bundle with the cache workdir/cache (fresh unless keep_cache); `extra`: more
+    arguments for every step."""
     if not cli["available"]:
         return Run(f"not yet available: {cli['reason']}")
     steps = ["reconstruct"] if "reconstruct" in cli["subcommands"] else [p for p in PHASES if p in cli["subcommands"]]
@@ -104,7 +105,7 @@ def run_clip(clip, s3o, cli, workdir, threads=2, timeout=None, keep_cache=False)
     run = Run("ok")
     for step in steps:
         cmd = [s3o, step, "--footage", clip.footage, "--masks", clip.masks, "--out", bundle, "--cache", cache,
-               "--threads", str(threads)]
+               "--threads", str(threads)] + list(extra)
         m = run_measured(cmd, os.path.join(workdir, f"{step}.log"), timeout)
         run.steps.append((step, m))
         run.phases[f"{step}_s (measured)"] = round(m.wall_s, 2)

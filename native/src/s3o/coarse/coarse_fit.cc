@@ -103,7 +103,8 @@ ArticulatedModel fit_coarse_model(const ArticulatedModel& initial, const Footage
   std::sort(frames.begin(), frames.end());
   for (int t : frames) state.poses[t] = state.poses[c];
   std::vector<FrameMotion> motion(T, FrameMotion::kFixed);
-  for (int t : frames) motion[t] = t == c ? FrameMotion::kRoot : FrameMotion::kFull;
+  for (int t : frames)
+    motion[t] = t != c ? FrameMotion::kFull : options.hold_canonical_view ? FrameMotion::kFixed : FrameMotion::kRoot;
   std::vector<double> weight(T, options.neighbour_weight);
   weight[c] = 1.0;
 

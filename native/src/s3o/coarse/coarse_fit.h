@@ -3,7 +3,8 @@
 // camera guess fitted to the canonical frame and a few neighbours. ICP style: the model is
 // rendered, silhouette correspondences are found, a Ceres solve moves
 // - the focal length (with a prior at the guess),
-// - the canonical frame's root pose (its bones stay at rest: it defines the rest pose),
+// - the canonical frame's root pose unless hold_canonical_view (its bones stay at rest: it
+//   defines the rest pose),
 // - the neighbours' root and bone rotations,
 // - the canonical shape (per-vertex positions, with the Laplacian of their displacement and
 //   the symmetry about z = 0 as regularisers),
@@ -35,6 +36,11 @@ struct CoarseFitOptions {
   // Their data terms' weight against the canonical frame's: they add views of the shape
   // but start from the canonical frame's bones, so they must not outvote it.
   double neighbour_weight = 0.3;
+  // The canonical frame keeps the lift's side view (its root pose is not solved for): a
+  // silhouette seen from the side barely changes when the body turns about the vertical
+  // (cos 20 degrees = 0.94), so a free root drifts there, and the fine phase, which tracks
+  // every frame outwards from it, inherits the error (horse-gallop: 19 degrees of yaw).
+  bool hold_canonical_view = true;
   int rigid_rounds = 2;    // first rounds: camera and motion only
   int rounds = 7;          // ICP rounds in all
   int iterations = 10;     // Levenberg-Marquardt iterations per round

@@ -45,6 +45,7 @@ TEST(CoarseFit, RecoversAPerturbedPoseAndScale) {
   const double before = model_iou(start, footage, 2);
 
   CoarseFitOptions options;
+  options.hold_canonical_view = false;  // the canonical frame's root must move to the turned camera
   options.threads = 2;
   int reports = 0;
   Progress progress([&](const std::string& phase, double, const std::string&) {
@@ -59,6 +60,40 @@ TEST(CoarseFit, RecoversAPerturbedPoseAndScale) {
   // Every frame has a pose that sits on its mask.
   for (int t = 0; t < 5; ++t) EXPECT_GE(model_iou(fitted, footage, t), 0.9) << "frame " << t;
   EXPECT_NO_THROW(fitted.Check());
+}
+
+// hold_canonical_view (the default): the canonical frame is the side view the lift set up,
+// so its root pose stays exactly the camera guess's while the shape, the focal length and
+// the neighbours' poses still fit the silhouettes; without it the root pose is solved for.
+TEST(CoarseFit, HoldsTheCanonicalSideView) {
+  const ArticulatedModel truth = quadruped_model(5);
+  const Footage footage = render_footage(truth);
+  ArticulatedModel start = truth;
+  start.canonical_frame = 2;
+  for (auto& pose : start.poses) pose = truth.poses[2];
+  const Eigen::RowVector3d centre = start.vertices.colwise().mean();
+  start.vertices = ((start.vertices.rowwise() - centre) * 0.9).rowwise() + centre;
+  const double before = model_iou(start, footage, 2);
+  CoarseFitOptions options;
+  options.threads = 1;
+  options.rounds = 4;
+  options.root_rounds = 0;
+  ASSERT_TRUE(options.hold_canonical_view);
+  const ArticulatedModel held = fit_coarse_model(start, footage, Flow{}, options);
+  EXPECT_EQ(held.poses[2].rotations.row(0), start.poses[2].rotations.row(0));
+  EXPECT_EQ(held.poses[2].translation, start.poses[2].translation);
+  const double after = model_iou(held, footage, 2);
+  EXPECT_GE(after, 0.93) << "IoU " << before << " -> " << after;
+  EXPECT_GT(after, before + 0.03);
+  // The neighbours still move.
+  EXPECT_GT((held.poses[1].rotations - start.poses[1].rotations).norm() +
+                (held.poses[1].translation - start.poses[1].translation).norm(),
+            1e-6);
+  options.hold_canonical_view = false;
+  const ArticulatedModel free = fit_coarse_model(start, footage, Flow{}, options);
+  EXPECT_GT((free.poses[2].rotations.row(0) - start.poses[2].rotations.row(0)).norm() +
+                (free.poses[2].translation - start.poses[2].translation).norm(),
+            1e-6);
 }
 
 // The fraction of the visible vertices dominated by a bone with a part region that

@@ -13,12 +13,17 @@
 
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
+#include "s3o/footage/mask_ops.h"
 
 namespace fs = std::filesystem;
 
 namespace s3o {
 
 namespace {
+
+// Pieces of a mask of at least this fraction of its area are kept with the largest one
+// (clean_mask).
+constexpr double kMinPiece = 0.02;
 
 const std::set<std::string> kImageExtensions = {"jpg", "jpeg", "png", "bmp", "tif", "tiff", "webp"};
 const std::set<std::string> kLossyExtensions = {"jpg", "jpeg", "webp"};
@@ -133,43 +138,28 @@ void FootageOptions::Check() const {
 
 void clean_mask(cv::Mat& mask) {
   CV_Assert(mask.type() == CV_8UC1);
-  cv::Mat binary = mask > 0;
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
-  if (n <= 1) {
-    mask = cv::Mat::zeros(mask.size(), CV_8UC1);
-    return;
+  cv::Mat body = mask > 0;
+  const double area = cv::countNonZero(body);
+  // An occluder in front (a fence post, a tree) cuts the subject into pieces, all of them
+  // the subject; specks are annotation noise. Every hole is filled.
+  keep_pieces(body, cv::Mat(), kMinPiece * area, static_cast<double>(body.total()));
+  mask = body;
+}
+
+std::string files_fingerprint(const std::string& path) {
+  require(is_directory(path) || is_regular_file(path), path + " does not exist");
+  std::ostringstream s;
+  if (is_directory(path)) {
+    for (const auto& f : list_files(path))
+      s << fs::path(f).filename().string() << ':' << hash_file(f) << ';';
+  } else {
+    s << fs::path(path).filename().string() << ':' << hash_file(path) << ';';
   }
-  int best = 1;
-  for (int i = 2; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
-  cv::Mat largest = labels == best;
-  // Holes: background not reachable from outside. Pad by one pixel so the flood fill from
-  // the corner reaches all outside background even when the body touches the border.
-  cv::Mat padded;
-  cv::copyMakeBorder(largest, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
-  cv::Mat outside = padded.clone();
-  cv::floodFill(outside, cv::Point(0, 0), 255);
-  cv::Mat holes = ~outside;  // pixels neither foreground nor reachable background
-  padded |= holes;
-  mask = padded(cv::Rect(1, 1, mask.cols, mask.rows)).clone();
+  return s.str();
 }
 
 std::string footage_fingerprint(const FootageOptions& options) {
-  std::ostringstream s;
-  auto describe = [&s](const std::string& path) {
-    if (is_directory(path)) {
-      for (const auto& f : list_files(path))
-        s << fs::path(f).filename().string() << ':' << hash_file(f) << ';';
-    } else {
-      s << fs::path(path).filename().string() << ':' << hash_file(path) << ';';
-    }
-  };
-  s << "footage=";
-  describe(options.footage);
-  s << "|masks=";
-  describe(options.masks);
-  return s.str();
+  return "footage=" + files_fingerprint(options.footage) + "|masks=" + files_fingerprint(options.masks);
 }
 
 Footage load_footage(const FootageOptions& options, const Progress& progress) {

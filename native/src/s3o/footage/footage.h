@@ -42,19 +42,24 @@ struct Footage {
   int num_frames() const { return static_cast<int>(frames.size()); }
 };
 
-// Reads frames and masks, pairs them by order, cleans each mask (largest component,
+// Reads frames and masks, pairs them by order, cleans each mask (specks dropped,
 // holes filled) and resizes both to the working resolution.
 // Throws InputError for a missing or unreadable file, a file that is not a video, no
 // frames, masks fewer or more than the frames, masks of another size, an empty mask
 // (naming the frame), or a mask folder with files that are not images.
 Footage load_footage(const FootageOptions& options, const Progress& progress = {});
 
-// Cleans one binary mask in place: keeps the largest 8-connected component and fills
-// its holes. `mask` is CV_8UC1 with nonzero = foreground; the result is 0/255.
+// Cleans one binary mask in place: keeps the largest 8-connected component and every
+// piece of at least 2% of the area (the subject cut by an occluder in front of it), and
+// fills the holes. `mask` is CV_8UC1 with nonzero = foreground; the result is 0/255.
 void clean_mask(cv::Mat& mask);
 
-// The content-independent description of the inputs for cache keys: every input file's
-// path, size and a hash of its bytes. Same files and settings give the same key.
+// The description of the files at `path` (a folder's files, or one file) for cache keys:
+// each file's name and a hash of its bytes, so the same files give the same text whatever
+// their times. InputError when `path` does not exist.
+std::string files_fingerprint(const std::string& path);
+
+// files_fingerprint of the footage and of the masks.
 std::string footage_fingerprint(const FootageOptions& options);
 
 }  // namespace s3o

@@ -109,6 +109,19 @@ TEST(Footage, CleanMaskKeepsTheLargestComponentAndFillsHoles) {
   EXPECT_EQ(m.at<uchar>(41, 41), 0);
 }
 
+TEST(Footage, CleanMaskKeepsThePiecesAnOccluderCutsOffButNotSpecks) {
+  // A body of 60x30 cut in two by a post 4 pixels wide, and a speck.
+  cv::Mat m = cv::Mat::zeros(80, 120, CV_8UC1);
+  cv::rectangle(m, cv::Rect(10, 10, 60, 30), 255, cv::FILLED);
+  cv::rectangle(m, cv::Rect(45, 0, 4, 80), 0, cv::FILLED);
+  cv::rectangle(m, cv::Rect(110, 70, 3, 3), 255, cv::FILLED);
+  clean_mask(m);
+  EXPECT_EQ(cv::countNonZero(m), 56 * 30);
+  EXPECT_EQ(m.at<uchar>(20, 60), 255);  // the smaller piece, right of the post
+  EXPECT_EQ(m.at<uchar>(20, 46), 0);    // the post stays background
+  EXPECT_EQ(m.at<uchar>(71, 111), 0);   // the speck is dropped
+}
+
 TEST(Footage, BadInputsGiveOneClearSentence) {
   testing::TempDir dir;
   testing::write_moving_disc(dir / "clip", 4, cv::Size(80, 48));
@@ -172,6 +185,10 @@ TEST(Footage, FingerprintFollowsContentNotTime) {
   EXPECT_EQ(a, footage_fingerprint(o));
   cv::imwrite(dir / "clip/masks/00001.png", cv::Mat::ones(48, 80, CV_8UC1) * 255);
   EXPECT_NE(a, footage_fingerprint(o));
+  // The footage alone, as the cache of masks made from a box keys it.
+  EXPECT_NE(files_fingerprint(o.footage).find("00002.png:"), std::string::npos);
+  EXPECT_EQ(files_fingerprint(o.footage), files_fingerprint(o.footage));
+  expect_input_error([&] { files_fingerprint(dir / "nothing"); }, "nothing does not exist");
 }
 
 }  // namespace s3o

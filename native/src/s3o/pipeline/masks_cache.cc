@@ -10,6 +10,7 @@
 
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
+#include "s3o/footage/footage.h"
 #include "s3o/pipeline/preprocess.h"
 
 namespace fs = std::filesystem;
@@ -21,19 +22,6 @@ namespace {
 // Bumped whenever the segmentation's output for the same settings changes.
 constexpr int kMasksFormat = 1;
 constexpr const char* kMeta = ".masks.json";  // hidden: mask readers skip it
-
-// Every input file's name and content hash (as footage_fingerprint, for footage alone).
-std::string footage_files(const std::string& path) {
-  require(is_directory(path) || is_regular_file(path), "the footage " + path + " does not exist");
-  std::ostringstream s;
-  if (is_directory(path)) {
-    for (const auto& f : list_files(path))
-      s << fs::path(f).filename().string() << ':' << hash_file(f) << ';';
-  } else {
-    s << fs::path(path).filename().string() << ':' << hash_file(path) << ';';
-  }
-  return s.str();
-}
 
 // The entry is complete when S3O committed it and its record lists as many masks as it
 // holds (a folder damaged since is made again).
@@ -57,7 +45,7 @@ bool complete(const std::string& entry) {
 std::string box_masks_entry(const std::string& footage_path, const std::string& cache_dir,
                             const SegmentationOptions& options) {
   const std::string key = hash_string(std::to_string(kMasksFormat) + "|" +
-                                      footage_files(footage_path) + "|" +
+                                      files_fingerprint(footage_path) + "|" +
                                       segmentation_fingerprint(options));
   return resolve_cache_dir(cache_dir) + "/masks-" + key;
 }

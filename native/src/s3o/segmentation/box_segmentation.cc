@@ -8,7 +8,7 @@
 
 #include "s3o/segmentation/colour_model.h"
 #include "s3o/segmentation/graph_cut.h"
-#include "s3o/segmentation/mask_ops.h"
+#include "s3o/footage/mask_ops.h"
 #include "s3o/segmentation/motion_cue.h"
 
 namespace s3o {
@@ -43,6 +43,52 @@ cv::Mat finish(cv::Mat mask, const cv::Mat& strokes) {
     mask.setTo(0, strokes == kCutBackground);
   }
   return mask;
+}
+
+// The colour log-odds against a background that also knows what lies beside the box at
+// the same height: a band of rows outside the box often holds the very background (trees
+// on a horizon, a wall) that reaches into the box behind the subject, and a model of the
+// whole frame gives it too few Gaussians to tell it from the subject's dark parts. The
+// background's likelihood is the even mixture of the whole frame's and the band's.
+cv::Mat banded_log_odds(const cv::Mat& image, const cv::Rect& roi, const cv::Rect& box,
+                        const cv::Mat& mask, const ColourModel& fg, const ColourModel& bg,
+                        int bands, int components, uint64_t seed) {
+  cv::Mat lo(roi.size(), CV_32F);
+  cv::Mat outside = mask == 0;
+  outside(box).setTo(0);
+  const double h = static_cast<double>(box.height) / bands;
+  const double log_half = std::log(0.5);
+  for (int b = 0; b < bands; ++b) {
+    const int y0 = box.y + static_cast<int>(std::lround(b * h));
+    const int y1 = box.y + static_cast<int>(std::lround((b + 1) * h));
+    // Samples from the band and half a band either side, beside the box.
+    const int s0 = std::max(0, static_cast<int>(y0 - 0.5 * h));
+    const int s1 = std::min(image.rows, static_cast<int>(std::ceil(y1 + 0.5 * h)));
+    cv::Mat band_region = cv::Mat::zeros(image.size(), CV_8UC1);
+    outside.rowRange(s0, s1).copyTo(band_region.rowRange(s0, s1));
+    const ColourModel near = fit_colour_model(colour_samples(image, band_region, kSamples / 2),
+                                              components, seed + 31 * static_cast<uint64_t>(b));
+    // Rows of the roi this band stands for: the roi above the box takes the first band,
+    // below it the last.
+    const int r0 = b == 0 ? roi.y : y0;
+    const int r1 = b == bands - 1 ? roi.y + roi.height : y1;
+    for (int y = std::max(r0, roi.y); y < std::min(r1, roi.y + roi.height); ++y) {
+      const cv::Vec3b* p = image.ptr<cv::Vec3b>(y);
+      float* l = lo.ptr<float>(y - roi.y);
+      for (int x = roi.x; x < roi.x + roi.width; ++x) {
+        const cv::Vec3f c(p[x][0], p[x][1], p[x][2]);
+        const double a = log_half + bg.log_likelihood(c);
+        double back = a;
+        if (!near.empty()) {
+          const double n = log_half + near.log_likelihood(c);
+          back = std::max(a, n) + std::log1p(std::exp(-std::abs(a - n)));
+        }
+        const double v = fg.log_likelihood(c) - back;
+        l[x - roi.x] = static_cast<float>(std::max(-kColourLimit, std::min(kColourLimit, v)));
+      }
+    }
+  }
+  return lo;
 }
 
 cv::Mat segment_grabcut(const cv::Mat& image, const cv::Rect& box, const cv::Mat& strokes,
@@ -141,23 +187,42 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
     mask.setTo(0, strokes == kCutBackground);
   }
 
-  for (int it = 0; it < o.iterations; ++it) {
-    progress.check();
-    const uint64_t seed = o.seed + 17 * static_cast<uint64_t>(it);
-    const ColourModel fg = fit_colour_model(colour_samples(image, mask, kSamples),
-                                            o.subject_components, seed);
-    const ColourModel bg = fit_colour_model(colour_samples(image, mask == 0, 2 * kSamples),
-                                            o.background_components, seed + 1);
-    if (fg.empty() || bg.empty()) break;
-    cv::Mat lo = colour_log_odds(image, roi, fg, bg, kColourLimit);
-    if (!motion.empty()) lo += o.motion_weight * motion(roi);
-    const cv::Mat cut = graph_cut(image(roi), lo, fixed(roi), o.smoothness);
-    cv::Mat next = cv::Mat::zeros(image.size(), CV_8UC1);
-    cut.copyTo(next(roi));
-    if (cv::countNonZero(next) == 0) break;  // keep the last non-empty labelling
-    mask = next;
+  // The GrabCut alternation from the seed, with the whole frame's background model
+  // (bands = 0) or with the banded one.
+  const cv::Mat seed_mask = mask;
+  auto iterate = [&](int bands) {
+    cv::Mat m = seed_mask.clone();
+    for (int it = 0; it < o.iterations; ++it) {
+      progress.check();
+      const uint64_t seed = o.seed + 17 * static_cast<uint64_t>(it);
+      const ColourModel fg = fit_colour_model(colour_samples(image, m, kSamples),
+                                              o.subject_components, seed);
+      const ColourModel bg = fit_colour_model(colour_samples(image, m == 0, 2 * kSamples),
+                                              o.background_components, seed + 1);
+      if (fg.empty() || bg.empty()) break;
+      cv::Mat lo = bands > 1 ? banded_log_odds(image, roi, box, m, fg, bg, bands,
+                                               o.background_components, seed + 2)
+                             : colour_log_odds(image, roi, fg, bg, kColourLimit);
+      if (!motion.empty()) lo += o.motion_weight * motion(roi);
+      const cv::Mat cut = graph_cut(image(roi), lo, fixed(roi), o.smoothness);
+      cv::Mat next = cv::Mat::zeros(image.size(), CV_8UC1);
+      cut.copyTo(next(roi));
+      if (cv::countNonZero(next) == 0) break;  // keep the last non-empty labelling
+      m = next;
+    }
+    return m;
+  };
+  mask = finish(iterate(0), strokes);
+  if (o.background_bands > 1) {
+    // The bands are there to take out background the whole frame's model kept: their
+    // result stands when it takes out a real part (background_drop_min) but not so much
+    // that it must be the subject itself, whose colours the crowd or wall beside it share
+    // (background_drop_max).
+    const cv::Mat banded = finish(iterate(o.background_bands), strokes);
+    const double ratio = cv::countNonZero(banded) / std::max(1.0, static_cast<double>(cv::countNonZero(mask)));
+    if (ratio <= 1 - o.background_drop_min && ratio >= 1 - o.background_drop_max) mask = banded;
   }
-  return finish(mask, strokes);
+  return mask;
 }
 
 }  // namespace

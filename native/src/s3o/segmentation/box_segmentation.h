@@ -6,7 +6,9 @@
 // least like the background around it, in colour and in motion against the background,
 // since a loose box holds much background that GrabCut would otherwise keep; (2) more
 // Gaussians for the background, which is the more varied; (3) the motion cue: what moves
-// against the background's homography (to the neighbour frame) is likelier subject.
+// against the background's homography (to the neighbour frame) is likelier subject;
+// (4) a second run whose background model also knows each band of rows beside the box
+// (the horizon's trees behind a rider), kept when it takes out part, not most, of the first.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,10 @@ struct BoxSegmentationOptions {
   double seed_fraction = 0.4;        // of the box that seeds the subject model; 0 = all
   double motion_weight = 0.5;        // of the motion cue ("iterated"); 0 = off
   double smoothness = 20;            // graph-cut smoothness ("iterated"; GrabCut's is 50)
+  int background_bands = 8;          // bands of rows beside the box with a background model
+                                     // of their own ("iterated"); 0 or 1 = off
+  double background_drop_min = 0.05;  // the banded result is kept when it is smaller than
+  double background_drop_max = 0.25;  // the plain one by this much, and not by more than this
   FlowOptions flow;
   uint64_t seed = 0;
 };

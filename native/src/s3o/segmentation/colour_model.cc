@@ -5,7 +5,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "s3o/segmentation/mask_ops.h"
+#include "s3o/footage/mask_ops.h"
 
 namespace s3o {
 

@@ -20,6 +20,14 @@ struct MotionCueOptions {
   // this many pixels (times sigma) from both models counts as subject, not as nearer
   // one. 0 = off (every pixel votes for the nearer model).
   double outlier = 0;
+  // The warped mask may hold much background (a drift onto the trees behind a rider):
+  // RANSAC may then fit the "subject's" motion to that background, the two models agree
+  // and the cue falls silent where it is needed. When the camera moves (the background's
+  // median motion over the mask above `camera_motion` pixels) and at least this fraction
+  // of the mask's flow strays from the background's homography, the subject's motion is
+  // fitted to the strays alone. 0 = off.
+  double stray_fraction = 0;
+  double camera_motion = 2.0;
 };
 
 // Log-odds (CV_32F, frame size; > 0: moves like the subject) from the flow `pull`

@@ -1,5 +1,7 @@
 #include "s3o/segmentation/motion_cue.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
@@ -27,6 +29,36 @@ TEST(MotionCue, LimbMovingUnlikeBothModels) {
   EXPECT_GT(robust.at<float>(50, 110), 0.5f);
   EXPECT_GT(robust.at<float>(50, 70), 0.5f);
   EXPECT_LT(robust.at<float>(10, 10), -0.5f);
+}
+
+// The warped mask drifted onto background: most of it (the drift) moves with the panning
+// background, the true body (a quarter, inside it) holds still in the frame as the camera follows
+// it. The plain fit takes the drift's motion for the subject's, the models agree and the
+// cue is silent on the body; fitted to the strays, it calls the body subject and the drift
+// background. Under a still camera the rule stays off.
+TEST(MotionCue, DriftOntoBackgroundUnderAMovingCamera) {
+  const cv::Size size(200, 150);
+  cv::Mat pull(size, CV_32FC2, cv::Scalar(4, 0));
+  cv::Mat warped = cv::Mat::zeros(size, CV_8UC1);
+  const cv::Rect drift(30, 30, 120, 90), body(65, 50, 50, 50);  // the body within the drift
+  warped(drift).setTo(255);
+  pull(body).setTo(cv::Scalar(0, 0));
+  MotionCueOptions o;
+  const cv::Mat plain = motion_log_odds(pull, warped, o);
+  EXPECT_LT(std::abs(plain.at<float>(75, 90)), 0.5f);  // body: silent
+  o.stray_fraction = 0.15;
+  const cv::Mat strays = motion_log_odds(pull, warped, o);
+  EXPECT_GT(strays.at<float>(75, 90), 0.5f);   // body (row 75, column 90)
+  EXPECT_LT(strays.at<float>(40, 40), -0.5f);   // drift
+  EXPECT_LT(strays.at<float>(10, 10), -0.5f);   // background
+
+  // A still camera: the background and the drift hold still, the body moves.
+  cv::Mat still(size, CV_32FC2, cv::Scalar(0, 0));
+  still(body).setTo(cv::Scalar(3, 0));
+  MotionCueOptions off;
+  const cv::Mat a = motion_log_odds(still, warped, off);
+  const cv::Mat b = motion_log_odds(still, warped, o);
+  EXPECT_EQ(cv::countNonZero(a != b), 0);
 }
 
 }  // namespace s3o

@@ -8,7 +8,7 @@
 #include "s3o/flow/flow.h"
 #include "s3o/segmentation/graph_cut.h"
 #include "s3o/segmentation/local_classifiers.h"
-#include "s3o/segmentation/mask_ops.h"
+#include "s3o/footage/mask_ops.h"
 #include "s3o/segmentation/motion_cue.h"
 
 namespace s3o {
@@ -78,7 +78,7 @@ cv::Mat step_grabcut(const PropagationInput& in, const cv::Mat& warped, const cv
 }
 
 cv::Mat step_local(const PropagationInput& in, const cv::Mat& warped, const cv::Mat& distance,
-                   int warped_area, const SegmentationOptions& o, uint64_t seed) {
+                   int warped_area, const SegmentationOptions& o, uint64_t seed, bool* kept_warped) {
   const cv::Mat& image = in.image;
   const double size = std::sqrt(static_cast<double>(warped_area));
   LocalClassifierOptions lo;
@@ -107,6 +107,7 @@ cv::Mat step_local(const PropagationInput& in, const cv::Mat& warped, const cv::
   if (o.motion_weight > 0) {
     MotionCueOptions mo;
     mo.outlier = o.motion_outlier;
+    mo.stray_fraction = o.motion_stray;
     extra += o.motion_weight * motion_log_odds(in.pull, warped, mo)(r);
   }
   if (o.global_weight > 0)
@@ -146,12 +147,16 @@ cv::Mat step_local(const PropagationInput& in, const cv::Mat& warped, const cv::
       probability = 0.5 * (probability + w);
     }
   }
+  *kept_warped = true;
   return warped.clone();
 }
 
 }  // namespace
 
-cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& o, uint64_t seed) {
+cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& o, uint64_t seed,
+                       bool* kept_warped) {
+  bool kept = false;
+  if (kept_warped) *kept_warped = false;
   const cv::Mat& image = in.image;
   CV_Assert(image.type() == CV_8UC3 && in.previous_image.type() == CV_8UC3);
   CV_Assert(in.previous_mask.type() == CV_8UC1 && in.pull.type() == CV_32FC2);
@@ -171,7 +176,8 @@ cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& o,
 
   cv::Mat result = o.method == "grabcut"
                        ? step_grabcut(in, warped, distance, std::max(3.0, o.band * size), seed)
-                       : step_local(in, warped, distance, warped_area, o, seed);
+                       : step_local(in, warped, distance, warped_area, o, seed, &kept);
+  if (kept_warped) *kept_warped = kept;
   keep_pieces(result, warped, o.min_piece * warped_area, 0.01 * warped_area);
   if (o.reach > 0) keep_near_largest(result, o.reach * size);
   if (!in.strokes.empty()) {

@@ -38,7 +38,10 @@ struct PropagationInput {
   ColourModels key;                       // colour models of the marked frame
 };
 
-// The mask of frame t, CV_8UC1 0/255.
-cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& options, uint64_t seed);
+// The mask of frame t, CV_8UC1 0/255. `kept_warped` (if given) says whether the area cap
+// rejected the cuts and the warped mask was kept: the evidence no longer sees the subject
+// where the shape says it is.
+cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& options, uint64_t seed,
+                       bool* kept_warped = nullptr);
 
 }  // namespace s3o

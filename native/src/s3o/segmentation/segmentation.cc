@@ -20,6 +20,7 @@
 #include "s3o/segmentation/frames.h"
 #include "s3o/segmentation/graph_cut.h"
 #include "s3o/segmentation/propagation.h"
+#include "s3o/segmentation/recovery.h"
 
 namespace s3o {
 
@@ -117,8 +118,19 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
   };
   report(k);
 
+  RedetectOptions ro;
+  ro.motion_weight = o.recover_motion_weight;
+  ro.bias = o.recover_bias;
+  ro.smoothness = o.smoothness;
   for (const int step : {+1, -1}) {
     ColourModels running = key;
+    LossTracker loss(o.lost_fraction, 8);
+    loss.update(cv::countNonZero(masks[k]));
+    // Where the subject was last seen whole, and how fast it went (pixels per frame).
+    cv::Rect last_box = cv::boundingRect(masks[k]);
+    cv::Point2d velocity(0, 0);
+    cv::Point2d last_centre(last_box.x + 0.5 * last_box.width, last_box.y + 0.5 * last_box.height);
+    int lost_frames = 0, stuck = 0;
     int t = k + step;
     while (t >= 0 && t < T) {
       // The flows of the next chunk of frames, in parallel; each task writes its own slot,
@@ -161,8 +173,48 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
         in.strokes = plan.strokes[u];
         in.running = running;
         in.key = key;
-        masks[u] = propagate_step(in, o, seed);
-        const int area = cv::countNonZero(masks[u]);
+        bool kept_warped = false;
+        masks[u] = propagate_step(in, o, seed, &kept_warped);
+        int area = cv::countNonZero(masks[u]);
+        const bool was_lost = loss.lost();
+        stuck = kept_warped ? stuck + 1 : 0;
+        // Lost (the area collapsed): search again around where the subject was last seen,
+        // moved on at its last speed, the search growing with the frames since.
+        // Stuck (the cap kept the warped mask twice running: the evidence no longer sees the
+        // subject there): search too, lest the cap lock in a subject that is gone.
+        const bool lost = o.recover && loss.update(area);
+        if (o.recover && (lost || stuck >= 2)) {
+          ++lost_frames;
+          const double reference = lost ? loss.reference_area() : std::max(1, area);
+          const double sz = std::sqrt(reference);
+          const double m = o.recover_search * sz + 4.0 * lost_frames;
+          const cv::Point2d c = last_centre + velocity * lost_frames;
+          const cv::Rect region(static_cast<int>(c.x - 0.5 * last_box.width - m),
+                                static_cast<int>(c.y - 0.5 * last_box.height - m),
+                                static_cast<int>(last_box.width + 2 * m),
+                                static_cast<int>(last_box.height + 2 * m));
+          const cv::Mat found =
+              redetect_subject(frames[u], pull[i], masks[u], key, reference, ro, region);
+          if (!found.empty()) {
+            masks[u] = found;
+            if (!plan.strokes[u].empty()) {
+              masks[u].setTo(255, plan.strokes[u] == kCutSubject);
+              masks[u].setTo(0, plan.strokes[u] == kCutBackground);
+            }
+            area = cv::countNonZero(found);
+            loss.found(area);
+            lost_frames = 0;
+            stuck = 0;
+          }
+        }
+        if (!loss.lost() && stuck < 2) lost_frames = 0;
+        if (!loss.lost() && stuck == 0 && area > 0) {
+          const cv::Rect b = cv::boundingRect(masks[u]);
+          const cv::Point2d centre(b.x + 0.5 * b.width, b.y + 0.5 * b.height);
+          if (!was_lost) velocity = 0.7 * velocity + 0.3 * (centre - last_centre);
+          last_box = b;
+          last_centre = centre;
+        }
         if (o.method != "grabcut" && area > 0) {
           const ColourModels now = fit_colour_models(
               frames[u], masks[u], o.colour_components, o.background_ring * std::sqrt(area), seed);
@@ -215,6 +267,8 @@ void SegmentationOptions::Check() const {
           "the box motion weight must not be negative");
   require(box_smoothness >= 0 && std::isfinite(box_smoothness),
           "the box smoothness must not be negative");
+  require(box_background_bands >= 0 && box_background_bands <= 64,
+          "the box background bands must be between 0 (off) and 64");
   require(method == "fusion" || method == "snapcut" || method == "grabcut",
           "unknown segmentation method '" + method + "'; choose fusion, snapcut or grabcut");
   require(window > 0 && window <= 2, "the window radius must be in (0, 2] of the subject's size");
@@ -227,6 +281,14 @@ void SegmentationOptions::Check() const {
   weight(global_weight, "global colour weight");
   weight(motion_weight, "motion weight");
   weight(motion_outlier, "motion outlier distance");
+  require(motion_stray >= 0 && motion_stray <= 1, "the motion stray fraction must be in [0, 1]");
+  require(lost_fraction > 0 && lost_fraction < 1,
+          "the lost fraction (of the recent area below which the subject counts as lost) "
+          "must be in (0, 1)");
+  require(recover_search >= 0 && recover_search <= 10 && std::isfinite(recover_search),
+          "the recovery search must be between 0 and 10 times the subject's size");
+  weight(recover_motion_weight, "recovery motion weight");
+  require(std::isfinite(recover_bias), "the recovery bias must be a number");
   weight(shape_gain, "shape gain");
   weight(smoothness, "smoothness");
   weight(background_ring, "background ring");
@@ -288,6 +350,7 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
   b.seed_fraction = o.box_seed;
   b.motion_weight = o.box_motion_weight;
   b.smoothness = o.box_smoothness;
+  b.background_bands = o.box_background_bands;
   b.flow = o.flow;
   b.seed = o.seed;
   const cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress);
@@ -383,13 +446,15 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
   j["working_size"] = o.working_size;
   j["flow"] = {o.flow.method, o.flow.dis_preset, o.flow.fb_alpha, o.flow.fb_beta};
   j["box_method"] = {o.box_method, o.box_iterations, o.box_background_components, o.box_seed,
-                     o.box_motion_weight, o.box_smoothness};
+                     o.box_motion_weight, o.box_smoothness, o.box_background_bands};
   j["method"] = o.method;
   j["knobs"] = {o.window, o.colour_components, o.colour_weight, o.global_weight, o.motion_weight,
                 o.motion_outlier,
                 o.shape_gain, o.smoothness, o.keyframe_weight, o.background_ring, o.reach,
                 o.min_piece, o.max_area_change, o.band, o.sigma_min, o.confidence_cutoff,
-                o.flow_consistency};
+                o.flow_consistency, o.motion_stray};
+  j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
+                  o.recover_bias};
   j["seed"] = o.seed;
   return j.dump();
 }

@@ -9,7 +9,8 @@
 //    (segmentation/propagation.h): the neighbour's mask warped by the optical flow
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
 //    SnapCut), the marked frame's colour models, the motion cue, a contrast-sensitive graph
-//    cut, and a cap on how much the area may change per frame.
+//    cut, and a cap on how much the area may change per frame; a subject lost behind an
+//    occluder is searched for again around where it was last seen (recovery.h).
 // The defaults are what measured best on DAVIS (see segmentation_davis_test.cc).
 //
 // Coordinates: continuous pixels, (0, 0) the top-left corner (footage/footage.h). The box
@@ -54,6 +55,7 @@ struct SegmentationOptions {
   double box_seed = 0.4;              // fraction of the box that seeds the subject model
   double box_motion_weight = 0.5;     // weight of motion against the background
   double box_smoothness = 20;         // graph-cut smoothness on the marked frame
+  int box_background_bands = 8;      // BoxSegmentationOptions::background_bands
 
   // Propagation (propagation.h): "fusion", "snapcut" or "grabcut".
   std::string method = "fusion";
@@ -63,6 +65,10 @@ struct SegmentationOptions {
   double global_weight = 0.3;  // of the marked frame's colour log-odds
   double motion_weight = 0.6;  // of the motion cue (subject's vs background's motion)
   double motion_outlier = 0;   // MotionCueOptions::outlier (0 = off)
+  double motion_stray = 0.15;  // MotionCueOptions::stray_fraction (0 = off): under a moving
+                               // camera, fit the subject's motion to the mask's flow that
+                               // strays from the background's, so a drift onto background
+                               // is seen as such
   double shape_gain = 1.0;     // on the calibrated shape prior ("fusion")
   double smoothness = 2.0;     // graph-cut smoothness (GrabCut's gamma)
   double keyframe_weight = 0.5;  // of the marked frame's colour models against the last frame's
@@ -78,6 +84,17 @@ struct SegmentationOptions {
   double confidence_cutoff = 0.85;  // "snapcut": colour confidence below which shape rules
   bool flow_consistency = false;    // "snapcut": distrust the shape where the flow fails its
                                     // forward-backward check (costs the reverse flow)
+  // Recovery after loss (recovery.h): when the area falls below `lost_fraction` of its
+  // largest over the last 8 frames, or the area cap kept the warped mask two frames
+  // running, the subject counts as lost, and every frame until it is found again is
+  // searched around where it was last seen (moved on at its last speed, grown by
+  // `recover_search` of its size and 4 pixels a frame) with the marked frame's colour
+  // models and the motion cue.
+  bool recover = true;
+  double lost_fraction = 0.7;
+  double recover_search = 1.0;
+  double recover_motion_weight = 2.0;  // RedetectOptions::motion_weight
+  double recover_bias = -1.0;          // RedetectOptions::bias
   uint64_t seed = 0;  // of the k-means in every colour model
 
   // Throws InputError naming the setting: a box that covers nothing (zero area or

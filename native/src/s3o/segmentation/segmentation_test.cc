@@ -176,6 +176,10 @@ TEST(Segmentation, BadSettingsAreNamed) {
   o.box_x1 = o.box_y1 = 10;
   o.max_area_change = -1;
   EXPECT_NE(input_error([&] { o.Check(); }).find("area change"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.box_background_bands = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("background bands"), std::string::npos);
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -240,6 +244,9 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.smoothness = 3;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.box_background_bands = 0;
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
 }
 

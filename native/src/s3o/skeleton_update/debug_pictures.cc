@@ -39,6 +39,23 @@ void draw_bones(cv::Mat* image, const ArticulatedModel& model, int t, int thickn
                    static_cast<int>(std::lround(uv.y() * (1 << shift))));
     return true;
   };
+  // A child whose joint is off its parent's segment (a leg hanging from the side of the
+  // body) is linked to the nearest point of that segment by a thin line, so that the
+  // picture shows which bone each one hangs from.
+  for (int b = 0; b < model.skeleton.size(); ++b) {
+    const Bone& bone = model.skeleton.bones[b];
+    if (bone.parent < 0) continue;
+    const Bone& up = model.skeleton.bones[bone.parent];
+    const Eigen::Vector3d d = up.tail - up.head;
+    const double s = d.squaredNorm() > 1e-24
+                         ? std::clamp((bone.head - up.head).dot(d) / d.squaredNorm(), 0.0, 1.0)
+                         : 0.0;
+    const Eigen::Vector3d q = up.head + s * d;
+    cv::Point h, a;
+    if ((q - bone.head).norm() <= 1e-9 * std::max(1.0, d.norm())) continue;
+    if (!point(G[b], bone.head, &h) || !point(G[bone.parent], q, &a)) continue;
+    cv::line(*image, a, h, cv::Scalar(255, 255, 255), 1, cv::LINE_AA, shift);
+  }
   for (int b = 0; b < model.skeleton.size(); ++b) {
     const Bone& bone = model.skeleton.bones[b];
     cv::Point h, e;

@@ -47,8 +47,10 @@ std::vector<uint8_t> merge_edges(const ArticulatedModel& model,
       const int mp = mirror[e.parent] >= 0 ? mirror[e.parent] : e.parent;
       if (mc > 0 && mc != e.child && model.skeleton.bones[mc].parent == mp) {
         const EdgeAgreement& m = agreement[mc - 1];
-        if (has_evidence(e) && has_evidence(m)) ok = qualifies(e) && qualifies(m);
-        else if (!has_evidence(e)) ok = qualifies(m);
+        // Either side decides for both: noise in the flow (occlusion, motion blur) only
+        // lowers the agreement of bones that move together, so the side that agrees more
+        // is the better witness of the pair's true motion.
+        ok = qualifies(e) || qualifies(m);
       }
     }
     out[i] = ok;

@@ -8,8 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include "s3o/articulation/kinematics.h"
 #include "s3o/articulation/skinning.h"
 #include "s3o/core/error.h"
+#include "s3o/render/camera.h"
 #include "s3o/skeleton_update/bone_shifting.h"
 #include "s3o/skeleton_update/debug_pictures.h"
 #include "s3o/skeleton_update/joint_positions.h"
@@ -346,14 +348,19 @@ TEST(SkeletonUpdateMerge, MirroredEdgesDecideTogether) {
     a[c - 1].frames = 10;
   }
   a[2].similarity = 0.99;  // legL - footL
-  a[3].similarity = 0.5;   // legR - footR
+  a[3].similarity = 0.5;   // legR - footR (its flow blurred or occluded)
   SkeletonUpdateOptions o;
-  EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 0, 0}));
+  // The side that agrees decides for both: the feet merge into the legs on both sides.
+  EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 1}));
   o.symmetric = false;
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 0}));
-  // The right foot unseen: the left decides for both.
-  a[3].frames = 0;
+  // Neither side agrees: neither merges.
   o.symmetric = true;
+  a[2].similarity = 0.8;
+  EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 0, 0}));
+  // The right foot unseen: the left decides for both.
+  a[2].similarity = 0.99;
+  a[3].frames = 0;
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 1}));
   // And the merged model keeps the legs' symmetry.
   std::vector<int> group = {0, 1, 2, 1, 2};
@@ -738,6 +745,37 @@ TEST(SkeletonUpdatePictures, BoneRegionsShowEachBonesColour) {
   const cv::Mat skeleton = draw_skeleton(cv::Mat(), m, 0);
   EXPECT_GT(cv::countNonZero(skeleton.reshape(1)), 100);
   EXPECT_THROW(draw_skeleton(cv::Mat(), m, 3), InputError);
+}
+
+TEST(SkeletonUpdatePictures, ALegOffTheBodyIsLinkedToIt) {
+  // A leg hanging 0.5 below the middle of the body (in the picture's plane): a line joins
+  // its joint to the body.
+  Skeleton sk;
+  Bone body, leg;
+  body.name = "body", body.head = {0, 0, 0}, body.tail = {1, 0, 0}, body.radius = 0.1;
+  leg.name = "leg", leg.parent = 0, leg.head = {0.5, 0.5, 0}, leg.tail = {0.5, 1.5, 0};
+  leg.radius = 0.1;
+  sk.bones = {body, leg};
+  Eigen::MatrixXd V(0, 3);
+  Eigen::MatrixXi F(0, 3);
+  for (const Bone& b : sk.bones) testing::append_tube(b.head, b.tail, 0.1, 6, 8, &V, &F);
+  const ArticulatedModel m = testing::model_on(sk, V, F, 1);
+  const cv::Mat picture = draw_skeleton(cv::Mat(), m, 0);
+  const std::vector<Eigen::Matrix4d> G = bone_transforms(m.skeleton, m.poses[0]);
+  auto at = [&](const Eigen::Vector3d& x) {
+    Eigen::Vector2d uv;
+    EXPECT_TRUE(project(m.camera, (G[0] * x.homogeneous()).head<3>(), &uv));
+    int brightest = 0;  // over the 3x3 pixels around, the line being one pixel wide
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const cv::Vec3b p = picture.at<cv::Vec3b>(static_cast<int>(uv.y()) + dy,
+                                                  static_cast<int>(uv.x()) + dx);
+        brightest = std::max(brightest, p[0] + p[1] + p[2]);
+      }
+    return brightest;
+  };
+  EXPECT_GT(at({0.5, 0.25, 0}), 300);  // halfway between the body and the leg's joint
+  EXPECT_LT(at({0.25, 0.25, 0}), 100);  // beside the link: nothing
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// Small operations on binary masks (CV_8UC1, nonzero = subject) that segmentation shares.
+// Small operations on binary masks (CV_8UC1, nonzero = subject), shared by footage (cleaning
+// the given masks) and segmentation (making them).
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -1,4 +1,4 @@
-#include "s3o/segmentation/mask_ops.h"
+#include "s3o/footage/mask_ops.h"
 
 #include <algorithm>
 #include <cmath>
