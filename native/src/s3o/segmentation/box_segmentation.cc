@@ -38,10 +38,7 @@ void add_ranks(std::vector<std::pair<float, int>>& values, float weight, std::ve
 cv::Mat finish(cv::Mat mask, const cv::Mat& strokes) {
   const double area = std::max(1, cv::countNonZero(mask));
   keep_pieces(mask, cv::Mat(), 0, 0.01 * area);
-  if (!strokes.empty()) {
-    mask.setTo(255, strokes == kCutSubject);
-    mask.setTo(0, strokes == kCutBackground);
-  }
+  apply_strokes(mask, strokes);
   return mask;
 }
 
@@ -182,10 +179,7 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
         mm[x] = score[(y - box.y) * box.width + (x - box.x)] >= threshold ? 255 : 0;
     }
   }
-  if (!strokes.empty()) {
-    mask.setTo(255, strokes == kCutSubject);
-    mask.setTo(0, strokes == kCutBackground);
-  }
+  apply_strokes(mask, strokes);
 
   // The GrabCut alternation from the seed, with the whole frame's background model
   // (bands = 0) or with the banded one.

@@ -103,4 +103,10 @@ cv::Mat graph_cut(const cv::Mat& image, const cv::Mat& log_odds, const cv::Mat& 
   return out;
 }
 
+void apply_strokes(cv::Mat& mask, const cv::Mat& strokes) {
+  if (strokes.empty()) return;
+  mask.setTo(255, strokes == kCutSubject);
+  mask.setTo(0, strokes == kCutBackground);
+}
+
 }  // namespace s3o

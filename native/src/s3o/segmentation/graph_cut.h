@@ -18,4 +18,8 @@ enum CutLabel : uchar { kCutFree = 0, kCutSubject = 1, kCutBackground = 2 };
 cv::Mat graph_cut(const cv::Mat& image, const cv::Mat& log_odds, const cv::Mat& fixed,
                   double smoothness);
 
+// The user's strokes (CV_8UC1 of CutLabel, or empty) laid over `mask` (CV_8UC1 0/255) in
+// place: subject strokes set 255, background strokes 0.
+void apply_strokes(cv::Mat& mask, const cv::Mat& strokes);
+
 }  // namespace s3o

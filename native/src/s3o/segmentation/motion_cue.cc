@@ -48,17 +48,12 @@ cv::Mat motion_log_odds(const cv::Mat& pull, const cv::Mat& warped, const Motion
     // mask's flow follows the background's homography (beyond 3 pixels of it counts as
     // straying), the mask has drifted onto background. Fit the subject's motion to the
     // strays when there are enough of them and the camera moves at all.
-    const cv::Matx33d Hb(background);
+    std::vector<cv::Point2f> with_background, sa, sb;
+    cv::perspectiveTransform(fa, with_background, background);
     std::vector<double> moves;
-    std::vector<cv::Point2f> sa, sb;
     for (size_t i = 0; i < fa.size(); ++i) {
-      const double px = fa[i].x, py = fa[i].y;
-      const double w = Hb(2, 0) * px + Hb(2, 1) * py + Hb(2, 2);
-      const double iw = std::abs(w) > 1e-9 ? 1.0 / w : 0.0;
-      const double bx = (Hb(0, 0) * px + Hb(0, 1) * py + Hb(0, 2)) * iw;
-      const double by = (Hb(1, 0) * px + Hb(1, 1) * py + Hb(1, 2)) * iw;
-      moves.push_back(std::hypot(bx - px, by - py));
-      if (std::hypot(fb[i].x - bx, fb[i].y - by) > 3.0) sa.push_back(fa[i]), sb.push_back(fb[i]);
+      moves.push_back(cv::norm(with_background[i] - fa[i]));
+      if (cv::norm(fb[i] - with_background[i]) > 3.0) sa.push_back(fa[i]), sb.push_back(fb[i]);
     }
     std::nth_element(moves.begin(), moves.begin() + moves.size() / 2, moves.end());
     // A still camera is left alone: a subject (or a dancer's torso) standing still before

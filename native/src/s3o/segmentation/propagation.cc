@@ -180,10 +180,7 @@ cv::Mat propagate_step(const PropagationInput& in, const SegmentationOptions& o,
   if (kept_warped) *kept_warped = kept;
   keep_pieces(result, warped, o.min_piece * warped_area, 0.01 * warped_area);
   if (o.reach > 0) keep_near_largest(result, o.reach * size);
-  if (!in.strokes.empty()) {
-    result.setTo(255, in.strokes == kCutSubject);
-    result.setTo(0, in.strokes == kCutBackground);
-  }
+  apply_strokes(result, in.strokes);
   return result;
 }
 

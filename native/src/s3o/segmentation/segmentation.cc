@@ -197,10 +197,7 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
               redetect_subject(frames[u], pull[i], masks[u], key, reference, ro, region);
           if (!found.empty()) {
             masks[u] = found;
-            if (!plan.strokes[u].empty()) {
-              masks[u].setTo(255, plan.strokes[u] == kCutSubject);
-              masks[u].setTo(0, plan.strokes[u] == kCutBackground);
-            }
+            apply_strokes(masks[u], plan.strokes[u]);
             area = cv::countNonZero(found);
             loss.found(area);
             lost_frames = 0;
