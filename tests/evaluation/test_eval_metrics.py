@@ -161,3 +161,35 @@ def test_closest_point_on_a_triangle():
     for p, q in [((0.2, 0.2, 1), (0.2, 0.2, 0)), ((-1, -1, 0), (0, 0, 0)), ((2, -1, 0), (1, 0, 0)),
                  ((0.5, -2, 0), (0.5, 0, 0)), ((1, 1, 0), (0.5, 0.5, 0)), ((-1, 0.5, 3), (0, 0.5, 0))]:
         assert np.allclose(surface.closest_point_on_triangles(np.array([p], float), a, b, c), [q])
+
+
+def _leg_truth():
+    """A true skeleton with a body and two legs of two bones (joints: 0 hip, 1-2 leg a,
+    3-4 leg b), posed in 2 frames (the second moved by +1 in x)."""
+    bones = [{"name": "body", "parent": -1, "head_joint": 5, "tail_joint": 0},
+             {"name": "leg_a_0", "parent": 0, "head_joint": 0, "tail_joint": 1},
+             {"name": "leg_a_1", "parent": 1, "head_joint": 1, "tail_joint": 2},
+             {"name": "leg_b_0", "parent": 0, "head_joint": 0, "tail_joint": 3},
+             {"name": "leg_b_1", "parent": 3, "head_joint": 3, "tail_joint": 4}]
+    J = np.array([[0, 0, 0], [0, -1, 0.2], [0, -2, 0.2], [0, -1, -0.2], [0, -2, -0.2], [-1, 0, 0]], float)
+    return bones, np.stack([J, J + [1, 0, 0]])
+
+
+def test_leg_bones_counts_each_legs_chain_up_to_its_branch():
+    true_bones, true_joints = _leg_truth()
+    # predicted: root body; leg a as two bones, leg b as one, each hanging from the body
+    bones = [{"name": "r", "parent": -1, "head": [-1, 0, 0], "tail": [0, 0, 0]},
+             {"name": "a0", "parent": 0, "head": [0, 0, 0], "tail": [0, -1, 0.2]},
+             {"name": "a1", "parent": 1, "head": [0, -1, 0.2], "tail": [0, -2.1, 0.2]},
+             {"name": "b0", "parent": 0, "head": [0, 0, 0], "tail": [0, -2, -0.2]}]
+    G = np.tile(np.eye(4), (2, 4, 1, 1))
+    G[1, :, 0, 3] = 1.0
+    legs = metrics.leg_bones(bones, G, true_bones, true_joints)
+    assert {n: c for n, (c, _) in legs.items()} == {"a": 2, "b": 1}
+    assert legs["a"][1] == pytest.approx(0.1) and legs["b"][1] == pytest.approx(0.0)
+    # one predicted leaf for two true legs: the nearer takes it, the other has none (and with
+    # no branch left, leg a's chain runs up to the root)
+    legs = metrics.leg_bones(bones[:3], G[:, :3], true_bones, true_joints)
+    assert legs["a"][0] == 3 and legs["b"] == (0, None)
+    # a truth without named legs gives nothing to count
+    assert metrics.leg_bones(bones, G, [{"name": "body", "parent": -1}], true_joints) == {}

@@ -48,6 +48,11 @@ def main(argv=None):
         if "CD-J2J" in out:
             lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
                          f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")
+        if out.get("leg_bones"):
+            lines.append("  legs    " + ", ".join(
+                f"{n} {c} bone{'s' if c != 1 else ''}" + ("" if out["leg_tip_error"][n] is None
+                                                         else f" (tip off by {out['leg_tip_error'][n]:.3f})")
+                for n, c in out["leg_bones"].items()))
         if out.get("pictures"):
             lines.append(f"  pictures: {', '.join(out['pictures'])}")
         print("\n".join(lines))

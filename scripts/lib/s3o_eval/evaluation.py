@@ -17,7 +17,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/ has the truth, "Chamfer" and
     "F@2%" (percent of the true bounding-box diagonal), "alignment_scale", and for a true
     skeleton "CD-J2J" (fraction of the body length), "joints", "joints_true", "bones",
-    "bones_true". zero: the no-motion baseline, needing no bundle (its "mIoU" is that of the
+    "bones_true", and where the true bones name the legs (leg_<name>_<k>) "leg_bones" (bones of
+    the predicted skeleton per true leg, metrics.leg_bones) and "leg_tip_error" (its foot tip's
+    mean distance, fraction of the body length). zero: the no-motion baseline, needing no bundle (its "mIoU" is that of the
     first frame's mask held still)."""
     t0 = time.monotonic()
     data = read_data(data_path)
@@ -87,6 +89,10 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             body = float(sk.get("body_length") or 0) or float(np.ptp(gt.posed_vertices[0], axis=0).max())
             pj = metrics.bundle_joints(b.bones, b.bone_transforms)
             out.update(metrics.skeleton_metrics(pj, gt.joints, body, sim))
+            legs = metrics.leg_bones(b.bones, b.bone_transforms, sk.get("bones", []), gt.joints, sim)
+            if legs:
+                out["leg_bones"] = {n: c for n, (c, _) in legs.items()}
+                out["leg_tip_error"] = {n: (None if e is None else e / body) for n, (_, e) in legs.items()}
     if pictures:
         from .pictures import write_pictures
         out["pictures"] = write_pictures(pictures, data, b, sil, mask, pck)

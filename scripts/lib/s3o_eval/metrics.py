@@ -6,8 +6,10 @@
   that best aligns the whole sequence; both relative to the diagonal of the true mesh's
   bounding box.
 - Skeleton: joint and bone counts, CD-J2J (mean distance from each true joint to the nearest
-  predicted joint and back) as a fraction of the body's length.
+  predicted joint and back) as a fraction of the body's length, and the bones of each leg.
 """
+import re
+
 import numpy as np
 
 from .errors import InputError
@@ -275,3 +277,56 @@ def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     per = [joint_chamfer(p, g) / body_length for p, g in zip(pred_joints, true_joints)]
     return {"CD-J2J": float(np.mean(per)), "CD-J2J_per_frame": [float(x) for x in per],
             "joints": int(pred_joints.shape[1]), "joints_true": int(true_joints.shape[1])}
+
+
+def _true_legs(true_bones):
+    """The true skeleton's legs: {name: tail joint of the leg's last bone}, from bones named
+    leg_<name>_<k> (scripts/render_groundtruth's creature). Empty when none is named so."""
+    legs = {}
+    for b in true_bones:
+        m = re.fullmatch(r"leg_(.+)_(\d+)", str(b.get("name", "")))
+        if m and "tail_joint" in b:
+            k = int(m.group(2))
+            if m.group(1) not in legs or k > legs[m.group(1)][0]:
+                legs[m.group(1)] = (k, int(b["tail_joint"]))
+    return {n: j for n, (k, j) in sorted(legs.items())}
+
+
+def leg_bones(bones, G, true_bones, true_joints, sim=None):
+    """How many bones the predicted skeleton gives each true leg (issue 6: "every leg with at
+    least two bones"). Each true foot tip takes the predicted leaf bone whose tail is nearest to
+    it on average over the frames (nearest pairs first, each leaf once); the leg's bones are that
+    leaf and its ancestors up to the first that branches (its parent has other children).
+
+    bones: reconstruction.json "bones"; G (T, B, 4, 4); true_bones: skeleton.json "bones";
+    true_joints (T, J, 3); sim: the mesh alignment applied to the predicted joints. Returns
+    {leg name: (bone count, mean foot-tip distance)}, a leg without a leaf left getting (0, None);
+    {} when the truth names no legs."""
+    legs = _true_legs(true_bones)
+    if not legs or not bones:
+        return {}
+    parents = [int(b["parent"]) for b in bones]
+    children = [0] * len(bones)
+    for p in parents:
+        if p >= 0:
+            children[p] += 1
+    leaves = [b for b in range(len(bones)) if children[b] == 0]
+    tails = np.array([list(bones[b]["tail"]) + [1.0] for b in leaves], np.float64)
+    posed = np.einsum("tkij,kj->tki", G[:, leaves], tails)[..., :3]          # (T, L, 3)
+    if sim is not None:
+        posed = np.stack([apply_similarity(p, sim) for p in posed])
+    names = list(legs)
+    tips = true_joints[:, [legs[n] for n in names]]                          # (T, N, 3)
+    d = np.linalg.norm(tips[:, :, None] - posed[:, None], axis=3).mean(0)     # (N, L)
+    out, used = {}, set()
+    for flat in np.argsort(d, axis=None):
+        n, l = divmod(int(flat), len(leaves))
+        if names[n] in out or l in used:
+            continue
+        used.add(l)
+        count, b = 1, leaves[l]
+        while parents[b] >= 0 and children[parents[b]] == 1:
+            b = parents[b]
+            count += 1
+        out[names[n]] = (count, float(d[n, l]))
+    return {n: out.get(n, (0, None)) for n in names}
