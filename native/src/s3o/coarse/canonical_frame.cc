@@ -12,6 +12,8 @@ void CanonicalFrameOptions::Check() const {
   require(frame >= -1, "canonical.frame must be a frame index (from 0) or -1 for automatic");
   require(std::isfinite(ratio_tolerance) && ratio_tolerance >= 0 && ratio_tolerance < 1,
           "canonical.ratio_tolerance must be at least 0 and below 1");
+  require(std::isfinite(smoothing) && smoothing >= 0 && smoothing <= 1000,
+          "canonical.smoothing must be between 0 and 1000 frames");
   require(max_endpoints >= 0 && max_endpoints <= 1000,
           "canonical.max_endpoints must be between 0 and 1000");
 }
@@ -39,9 +41,34 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
   const bool all_border = pool.empty();
   if (all_border)
     for (int t = 0; t < T; ++t) pool.push_back(t);
-  double best_ratio = 0;
-  for (int t : pool) best_ratio = std::max(best_ratio, choice.ratios[t]);
+  // Gaussian smoothing over the pool only: a cut-off subject's ratio says nothing of the view.
+  choice.smoothed = choice.ratios;
+  if (options.smoothing > 0) {
+    const int reach = static_cast<int>(std::ceil(3 * options.smoothing));
+    for (int t : pool) {
+      double sum = 0, wsum = 0;
+      for (int u : pool) {
+        if (std::abs(u - t) > reach) continue;
+        const double d = (u - t) / options.smoothing;
+        const double w = std::exp(-0.5 * d * d);
+        sum += w * choice.ratios[u];
+        wsum += w;
+      }
+      choice.smoothed[t] = wsum > 0 ? sum / wsum : choice.ratios[t];  // wsum >= 1 (u = t)
+    }
+  }
+  // The side view is near the peak of the smoothed ratio: the candidates are the frames
+  // within `smoothing` frames of it whose own ratio is close to the best there (each
+  // frame's own skeleton is what gets lifted, so its own ratio and quality decide).
+  int peak = pool.front();
   for (int t : pool)
+    if (choice.smoothed[t] > choice.smoothed[peak]) peak = t;
+  std::vector<int> window;
+  for (int t : pool)
+    if (options.smoothing <= 0 || std::abs(t - peak) <= options.smoothing) window.push_back(t);
+  double best_ratio = 0;
+  for (int t : window) best_ratio = std::max(best_ratio, choice.ratios[t]);
+  for (int t : window)
     if (choice.ratios[t] >= (1 - options.ratio_tolerance) * best_ratio) choice.candidates.push_back(t);
   // Quality first (endpoints up to the cap), then the paper's ratio, then the earliest.
   int chosen = choice.candidates.front();
@@ -54,9 +81,9 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
   choice.frame = chosen;
   char text[256];
   std::snprintf(text, sizeof text,
-                "frame %d: extent ratio %.2f (best %.2f), %d endpoints, among %d side views%s",
+                "frame %d: extent ratio %.2f (best %.2f), %d endpoints, among %d side views near frame %d%s",
                 chosen, choice.ratios[chosen], best_ratio, skeletons[chosen].num_endpoints(),
-                static_cast<int>(choice.candidates.size()),
+                static_cast<int>(choice.candidates.size()), peak,
                 all_border ? " (every frame touches the border)" : "");
   choice.reason = text;
   return choice;

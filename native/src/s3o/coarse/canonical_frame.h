@@ -1,7 +1,10 @@
 // The canonical frame (paper 3.2): the frame that shows the subject in a standard pose,
 // a side view, found as the frame whose 2D skeleton has the largest horizontal-to-
 // vertical extent ratio. Frames whose ratio is close to the best are told apart by the
-// quality of their skeleton.
+// quality of their skeleton. The ratio is smoothed over time first: the stride swings a
+// frame's ratio by more than a turn of 15 degrees does (cos 15 = 0.97), while the view
+// turns slowly, so the peak of the smoothed ratio is nearer the true side view; the frames
+// near that peak then compete by their own ratio and skeleton.
 #pragma once
 
 #include <string>
@@ -17,6 +20,10 @@ struct CanonicalFrameOptions {
   // Frames whose extent ratio is within this fraction of the best ratio are all side
   // views; among them the one with the best skeleton wins.
   double ratio_tolerance = 0.25;
+  // Standard deviation, in frames, of the Gaussian the ratios are smoothed over time with
+  // (about a third of a stride at 24 fps); the candidates are the frames within this many
+  // of the smoothed peak. 0: every frame, by its own ratio, as the paper does.
+  double smoothing = 6;
   // A skeleton's quality counts its endpoints up to this many (four legs, head and tail),
   // since more visible limbs make a better start, while more than a quadruped's six are
   // ears, a rider or noise rather than information.
@@ -31,6 +38,7 @@ struct CanonicalFrameOptions {
 struct CanonicalFrameChoice {
   int frame = -1;
   std::vector<double> ratios;  // T: extent ratio of each frame's skeleton
+  std::vector<double> smoothed;  // T: the ratios smoothed over time (over the frames considered)
   std::vector<int> candidates;  // the frames that were close enough to the best ratio
   std::string reason;          // one sentence for the log
 };

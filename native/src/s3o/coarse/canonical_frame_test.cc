@@ -23,7 +23,11 @@ std::vector<Skeleton2D> turning_sequence(const std::vector<double>& yaws_deg) {
 TEST(CanonicalFrame, SideViewOfATurningQuadruped) {
   const std::vector<double> yaws = {90, 70, 50, 30, 15, 0, -15, -35, -60, -85};
   const auto skeletons = turning_sequence(yaws);
-  const CanonicalFrameChoice c = choose_canonical_frame(skeletons);
+  // Each frame's own ratio (the paper's rule): a turn of 20 degrees a frame leaves
+  // nothing to smooth over.
+  CanonicalFrameOptions o;
+  o.smoothing = 0;
+  const CanonicalFrameChoice c = choose_canonical_frame(skeletons, o);
   EXPECT_EQ(c.frame, 5) << c.reason;
   ASSERT_EQ(c.ratios.size(), yaws.size());
   // The ratio is what the paper says: largest at the side view, small at the front view.
@@ -69,6 +73,41 @@ TEST(CanonicalFrame, QualityBreaksTies) {
   o.ratio_tolerance = 0;
   const int f = choose_canonical_frame(skeletons, o).frame;
   EXPECT_EQ(f, skeletons[0].extent_ratio() > skeletons[1].extent_ratio() ? 0 : 1);
+}
+
+// A slow turn through the side view (frame 8) in steps of 5 degrees; two frames 25
+// degrees off are stretched sideways as a long stride stretches a real one. Their own
+// ratio is the best, the smoothed ratio still peaks at the side view.
+TEST(CanonicalFrame, SmoothingFindsTheSideViewPastAStride) {
+  const cv::Size size(640, 400);
+  std::vector<Skeleton2D> skeletons;
+  for (int i = 0; i < 17; ++i) {
+    const double yaw = (40 - 5 * i) * kDeg;
+    cv::Mat m = testing_shapes::quadruped(size, yaw);
+    if (i == 3 || i == 13) {
+      cv::Mat wide;
+      cv::resize(m, wide, cv::Size(), 1.12, 1.0, cv::INTER_NEAREST);
+      m = wide(cv::Rect((wide.cols - size.width) / 2, 0, size.width, size.height)).clone();
+    }
+    skeletons.push_back(skeleton2d(m));
+  }
+  for (const auto& s : skeletons) ASSERT_FALSE(s.touches_border);
+  ASSERT_GT(skeletons[3].extent_ratio(), skeletons[8].extent_ratio());
+  CanonicalFrameOptions o;
+  o.smoothing = 3;
+  const CanonicalFrameChoice c = choose_canonical_frame(skeletons, o);
+  EXPECT_NEAR(c.frame, 8, 1) << c.reason;
+  ASSERT_EQ(c.smoothed.size(), skeletons.size());
+  EXPECT_GT(c.smoothed[8], c.smoothed[2]);
+  // Only the frames near the smoothed peak compete.
+  ASSERT_FALSE(c.candidates.empty());
+  for (int t : c.candidates) EXPECT_LE(std::abs(t - 8), 4) << t;
+  // Each frame's own ratio picks a stretched one.
+  o.smoothing = 0;
+  const int raw = choose_canonical_frame(skeletons, o).frame;
+  EXPECT_TRUE(raw == 3 || raw == 13) << raw;
+  o.smoothing = -1;
+  EXPECT_THROW(o.Check(), InputError);
 }
 
 TEST(CanonicalFrame, UserChoiceAndErrors) {
