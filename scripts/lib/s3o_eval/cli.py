@@ -49,10 +49,11 @@ def main(argv=None):
             lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
                          f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")
         if out.get("leg_bones"):
-            lines.append("  legs    " + ", ".join(
-                f"{n} {c} bone{'s' if c != 1 else ''}" + ("" if out["leg_tip_error"][n] is None
-                                                         else f" (tip off by {out['leg_tip_error'][n]:.3f})")
-                for n, c in out["leg_bones"].items()))
+            legs = []
+            for n, c in out["leg_bones"].items():
+                e = out["leg_tip_error"][n]
+                legs.append(f"{n} {c} bone{'s' if c != 1 else ''}" + ("" if e is None else f" (tip off by {e:.3f})"))
+            lines.append("  legs    " + ", ".join(legs))
         if out.get("pictures"):
             lines.append(f"  pictures: {', '.join(out['pictures'])}")
         print("\n".join(lines))

@@ -19,8 +19,8 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     skeleton "CD-J2J" (fraction of the body length), "joints", "joints_true", "bones",
     "bones_true", and where the true bones name the legs (leg_<name>_<k>) "leg_bones" (bones of
     the predicted skeleton per true leg, metrics.leg_bones) and "leg_tip_error" (its foot tip's
-    mean distance, fraction of the body length). zero: the no-motion baseline, needing no bundle (its "mIoU" is that of the
-    first frame's mask held still)."""
+    mean distance, fraction of the body length). zero: the no-motion baseline, needing no
+    bundle (its "mIoU" is that of the first frame's mask held still)."""
     t0 = time.monotonic()
     data = read_data(data_path)
     W, H = data.size
