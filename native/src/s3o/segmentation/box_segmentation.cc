@@ -19,6 +19,8 @@ namespace {
 constexpr int kSamples = 4000;
 // Colour log-odds beyond this say nothing more.
 constexpr double kColourLimit = 30;
+// Between the k-means seeds of restarts, clear of the offsets one run adds to its seed.
+constexpr uint64_t kRestartStride = 7919;
 
 cv::Mat region(cv::Size size, const cv::Rect& r) {
   cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
@@ -153,42 +155,44 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
   }
 
   // The first subject model: the part of the box least like the background around it.
-  cv::Mat mask = region(image.size(), box);
-  if (o.seed_fraction > 0) {
-    const ColourModel near_bg = fit_colour_model(colour_samples(image, near_outside, 2 * kSamples),
-                                                 o.background_components, o.seed + 5);
-    std::vector<std::pair<float, int>> colour, moving;
-    for (int y = box.y; y < box.y + box.height; ++y) {
-      const cv::Vec3b* p = image.ptr<cv::Vec3b>(y);
-      for (int x = box.x; x < box.x + box.width; ++x) {
-        const int i = (y - box.y) * box.width + (x - box.x);
-        colour.emplace_back(-static_cast<float>(near_bg.log_likelihood(cv::Vec3f(p[x][0], p[x][1], p[x][2]))), i);
-        if (!residual.empty()) moving.emplace_back(residual.at<float>(y, x), i);
+  auto seed_mask = [&](uint64_t seed) {
+    cv::Mat mask = region(image.size(), box);
+    if (o.seed_fraction > 0) {
+      const ColourModel near_bg = fit_colour_model(colour_samples(image, near_outside, 2 * kSamples),
+                                                   o.background_components, seed + 5);
+      std::vector<std::pair<float, int>> colour, moving;
+      for (int y = box.y; y < box.y + box.height; ++y) {
+        const cv::Vec3b* p = image.ptr<cv::Vec3b>(y);
+        for (int x = box.x; x < box.x + box.width; ++x) {
+          const int i = (y - box.y) * box.width + (x - box.x);
+          colour.emplace_back(-static_cast<float>(near_bg.log_likelihood(cv::Vec3f(p[x][0], p[x][1], p[x][2]))), i);
+          if (!residual.empty()) moving.emplace_back(residual.at<float>(y, x), i);
+        }
+      }
+      std::vector<float> score(box.area(), 0.f);
+      add_ranks(colour, 1.f, &score);
+      if (!moving.empty()) add_ranks(moving, static_cast<float>(o.motion_weight), &score);
+      std::vector<float> sorted = score;
+      const size_t m = static_cast<size_t>(std::lround((1 - std::min(1.0, o.seed_fraction)) * (sorted.size() - 1)));
+      std::nth_element(sorted.begin(), sorted.begin() + m, sorted.end());
+      const float threshold = sorted[m];
+      for (int y = box.y; y < box.y + box.height; ++y) {
+        uchar* mm = mask.ptr<uchar>(y);
+        for (int x = box.x; x < box.x + box.width; ++x)
+          mm[x] = score[(y - box.y) * box.width + (x - box.x)] >= threshold ? 255 : 0;
       }
     }
-    std::vector<float> score(box.area(), 0.f);
-    add_ranks(colour, 1.f, &score);
-    if (!moving.empty()) add_ranks(moving, static_cast<float>(o.motion_weight), &score);
-    std::vector<float> sorted = score;
-    const size_t m = static_cast<size_t>(std::lround((1 - std::min(1.0, o.seed_fraction)) * (sorted.size() - 1)));
-    std::nth_element(sorted.begin(), sorted.begin() + m, sorted.end());
-    const float threshold = sorted[m];
-    for (int y = box.y; y < box.y + box.height; ++y) {
-      uchar* mm = mask.ptr<uchar>(y);
-      for (int x = box.x; x < box.x + box.width; ++x)
-        mm[x] = score[(y - box.y) * box.width + (x - box.x)] >= threshold ? 255 : 0;
-    }
-  }
-  apply_strokes(mask, strokes);
+    apply_strokes(mask, strokes);
+    return mask;
+  };
 
-  // The GrabCut alternation from the seed, with the whole frame's background model
-  // (bands = 0) or with the banded one.
-  const cv::Mat seed_mask = mask;
-  auto iterate = [&](int bands) {
-    cv::Mat m = seed_mask.clone();
+  // The GrabCut alternation from the seed mask of `start` (the k-means seed), with the
+  // whole frame's background model (bands = 0) or with the banded one.
+  auto iterate = [&](uint64_t start, int bands) {
+    cv::Mat m = seed_mask(start);
     for (int it = 0; it < o.iterations; ++it) {
       progress.check();
-      const uint64_t seed = o.seed + 17 * static_cast<uint64_t>(it);
+      const uint64_t seed = start + 17 * static_cast<uint64_t>(it);
       const ColourModel fg = fit_colour_model(colour_samples(image, m, kSamples),
                                               o.subject_components, seed);
       const ColourModel bg = fit_colour_model(colour_samples(image, m == 0, 2 * kSamples),
@@ -206,20 +210,60 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
     }
     return m;
   };
-  mask = finish(iterate(0), strokes);
-  if (o.background_bands > 1) {
-    // The bands are there to take out background the whole frame's model kept: their
-    // result stands when it takes out a real part (background_drop_min) but not so much
-    // that it must be the subject itself, whose colours the crowd or wall beside it share
-    // (background_drop_max).
-    const cv::Mat banded = finish(iterate(o.background_bands), strokes);
-    const double ratio = cv::countNonZero(banded) / std::max(1.0, static_cast<double>(cv::countNonZero(mask)));
-    if (ratio <= 1 - o.background_drop_min && ratio >= 1 - o.background_drop_max) mask = banded;
-  }
-  return mask;
+  // One run from the k-means seed `start`: the plain alternation, then the banded one kept
+  // when it takes out a real part of the plain result (background_drop_min) but not so
+  // much that it must be the subject itself, whose colours the crowd or wall beside it
+  // share (background_drop_max).
+  auto run = [&](uint64_t start) {
+    cv::Mat mask = finish(iterate(start, 0), strokes);
+    if (o.background_bands > 1) {
+      const cv::Mat banded = finish(iterate(start, o.background_bands), strokes);
+      const double ratio = cv::countNonZero(banded) / std::max(1.0, static_cast<double>(cv::countNonZero(mask)));
+      if (ratio <= 1 - o.background_drop_min && ratio >= 1 - o.background_drop_max) mask = banded;
+    }
+    return mask;
+  };
+  // k-means from another seed can settle the alternation in another local minimum (on
+  // DAVIS breakdance the dancer whole or without his legs, on horsejump-high the horse
+  // with or without the hedge behind it), and the wrong one may be the commoner, so a
+  // vote would not do. The motion cue tells them apart: of `restarts` runs keep the one
+  // whose subject stands out most from the rest of the box in motion against the
+  // background. Without the cue there is nothing to choose by, and one run is made.
+  const int restarts = motion.empty() ? 1 : o.restarts;
+  std::vector<cv::Mat> runs;
+  for (int r = 0; r < restarts; ++r)
+    runs.push_back(run(o.seed + kRestartStride * static_cast<uint64_t>(r)));
+  return runs[most_moving(runs, motion, box)];
 }
 
 }  // namespace
+
+double motion_contrast(const cv::Mat& motion, const cv::Mat& mask, const cv::Rect& box) {
+  CV_Assert(motion.type() == CV_32F && mask.type() == CV_8UC1 && motion.size() == mask.size());
+  double in = 0, out = 0;
+  int n_in = 0, n_out = 0;
+  for (int y = box.y; y < box.y + box.height; ++y) {
+    const float* m = motion.ptr<float>(y);
+    const uchar* l = mask.ptr<uchar>(y);
+    for (int x = box.x; x < box.x + box.width; ++x) {
+      if (l[x]) in += m[x], ++n_in;
+      else out += m[x], ++n_out;
+    }
+  }
+  return (n_in ? in / n_in : 0) - (n_out ? out / n_out : 0);
+}
+
+size_t most_moving(const std::vector<cv::Mat>& masks, const cv::Mat& motion, const cv::Rect& box) {
+  CV_Assert(!masks.empty());
+  if (motion.empty()) return 0;
+  size_t best = 0;
+  double best_contrast = 0;
+  for (size_t i = 0; i < masks.size(); ++i) {
+    const double c = motion_contrast(motion, masks[i], box);
+    if (i == 0 || c > best_contrast) best_contrast = c, best = i;
+  }
+  return best;
+}
 
 cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
                     const cv::Mat& strokes, const BoxSegmentationOptions& options,

@@ -8,7 +8,9 @@
 // Gaussians for the background, which is the more varied; (3) the motion cue: what moves
 // against the background's homography (to the neighbour frame) is likelier subject;
 // (4) a second run whose background model also knows each band of rows beside the box
-// (the horizon's trees behind a rider), kept when it takes out part, not most, of the first.
+// (the horizon's trees behind a rider), kept when it takes out part, not most, of the first;
+// (5) restarts from other k-means seeds, the one whose subject moves most against the rest
+// of the box kept, since the alternation has more than one local minimum.
 #pragma once
 
 #include <cstdint>
@@ -34,6 +36,8 @@ struct BoxSegmentationOptions {
                                      // of their own ("iterated"); 0 or 1 = off
   double background_drop_min = 0.05;  // the banded result is kept when it is smaller than
   double background_drop_max = 0.25;  // the plain one by this much, and not by more than this
+  int restarts = 8;                  // runs from different k-means seeds ("iterated", with
+                                     // the motion cue); most_moving picks one
   FlowOptions flow;
   uint64_t seed = 0;
 };
@@ -44,5 +48,15 @@ struct BoxSegmentationOptions {
 cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
                     const cv::Mat& strokes, const BoxSegmentationOptions& options,
                     const Progress& progress = {});
+
+// How much more the subject `mask` (CV_8UC1, nonzero = subject) moves than the rest of
+// `box`: the mean of `motion` (CV_32F, the motion cue, > 0 moving against the background)
+// over the mask's pixels in the box less its mean over the box's other pixels (a side
+// with no pixels counts 0).
+double motion_contrast(const cv::Mat& motion, const cv::Mat& mask, const cv::Rect& box);
+
+// The index of the mask of `masks` (at least one) of the largest motion_contrast, the first
+// of equals; 0 when `motion` is empty.
+size_t most_moving(const std::vector<cv::Mat>& masks, const cv::Mat& motion, const cv::Rect& box);
 
 }  // namespace s3o

@@ -266,6 +266,8 @@ void SegmentationOptions::Check() const {
           "the box smoothness must not be negative");
   require(box_background_bands >= 0 && box_background_bands <= 64,
           "the box background bands must be between 0 (off) and 64");
+  require(box_restarts >= 1 && box_restarts <= 64,
+          "the box restarts must be between 1 and 64");
   require(method == "fusion" || method == "snapcut" || method == "grabcut",
           "unknown segmentation method '" + method + "'; choose fusion, snapcut or grabcut");
   require(window > 0 && window <= 2, "the window radius must be in (0, 2] of the subject's size");
@@ -348,6 +350,7 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
   b.motion_weight = o.box_motion_weight;
   b.smoothness = o.box_smoothness;
   b.background_bands = o.box_background_bands;
+  b.restarts = o.box_restarts;
   b.flow = o.flow;
   b.seed = o.seed;
   const cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress);
@@ -443,7 +446,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
   j["working_size"] = o.working_size;
   j["flow"] = {o.flow.method, o.flow.dis_preset, o.flow.fb_alpha, o.flow.fb_beta};
   j["box_method"] = {o.box_method, o.box_iterations, o.box_background_components, o.box_seed,
-                     o.box_motion_weight, o.box_smoothness, o.box_background_bands};
+                     o.box_motion_weight, o.box_smoothness, o.box_background_bands, o.box_restarts};
   j["method"] = o.method;
   j["knobs"] = {o.window, o.colour_components, o.colour_weight, o.global_weight, o.motion_weight,
                 o.motion_outlier,

@@ -4,7 +4,8 @@
 //
 // 1. The marked frame (segmentation/box_segmentation.h): colour models of subject and
 //    background and a graph cut, alternated as GrabCut does, seeded by the part of the box
-//    least like its surroundings, with motion against the background as a second cue.
+//    least like its surroundings, with motion against the background as a second cue;
+//    restarted from several k-means seeds, the result that moves most kept.
 // 2. Propagation frame by frame in both directions from the marked frame
 //    (segmentation/propagation.h): the neighbour's mask warped by the optical flow
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
@@ -56,6 +57,7 @@ struct SegmentationOptions {
   double box_motion_weight = 0.5;     // weight of motion against the background
   double box_smoothness = 20;         // graph-cut smoothness on the marked frame
   int box_background_bands = 8;      // BoxSegmentationOptions::background_bands
+  int box_restarts = 8;              // BoxSegmentationOptions::restarts
 
   // Propagation (propagation.h): "fusion", "snapcut" or "grabcut".
   std::string method = "fusion";

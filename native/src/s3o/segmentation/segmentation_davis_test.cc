@@ -1,6 +1,8 @@
 // Segmentation on DAVIS footage (../shared/data): a box from the first frame's true mask,
 // masks scored against the DAVIS masks. Only the first frames of one clip, to stay quick;
 // the full figures are the segmentation section of scripts/bench.
+#include <cmath>
+#include <cstdint>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -8,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "s3o/core/files.h"
+#include "s3o/segmentation/box_segmentation.h"
 #include "s3o/segmentation/frames.h"
 #include "s3o/segmentation/segmentation.h"
 #include "s3o/segmentation/test_clips.h"
@@ -35,6 +38,30 @@ TEST(SegmentationDavis, DogFromTheFirstFramesBox) {
   for (int t = 0; t < kFrames; ++t) sum += testing::iou(masks[t], truth[t]);
   EXPECT_GT(sum / kFrames, 0.75);
   EXPECT_GT(testing::iou(masks[0], truth[0]), 0.8);
+}
+
+// The marked frame of breakdance: k-means from seed 1 or 2 once settled on the dancer
+// without his legs (IoU 0.49, against 0.74 from seed 0); the restarts, the one that
+// moves most kept, give the whole dancer from every seed.
+TEST(SegmentationDavis, BreakdanceMarkedFrameFromEverySeed) {
+  const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/breakdance";
+  if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
+  FrameSequence seq = read_frames(clip + "/frames", 480);
+  seq.frames.resize(2);
+  const cv::Mat full = cv::imread(list_files(clip + "/masks")[0], cv::IMREAD_GRAYSCALE) > 0;
+  cv::Mat small;
+  cv::resize(full, small, seq.working_size, 0, 0, cv::INTER_AREA);
+  const cv::Mat truth = small > 127;
+  const cv::Rect r = cv::boundingRect(full);
+  const double s = seq.scale;
+  const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::floor(r.x * s)), static_cast<int>(std::floor(r.y * s))),
+                                cv::Point(static_cast<int>(std::ceil(r.br().x * s)), static_cast<int>(std::ceil(r.br().y * s)))) &
+                       cv::Rect(0, 0, seq.working_size.width, seq.working_size.height);
+  for (const uint64_t seed : {0, 1, 2}) {
+    BoxSegmentationOptions o;
+    o.seed = seed;
+    EXPECT_GT(testing::iou(segment_box(seq.frames, 0, box, cv::Mat(), o), truth), 0.7) << "seed " << seed;
+  }
 }
 
 }  // namespace s3o

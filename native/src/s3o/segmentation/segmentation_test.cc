@@ -180,6 +180,10 @@ TEST(Segmentation, BadSettingsAreNamed) {
   o.box_x1 = o.box_y1 = 10;
   o.box_background_bands = -1;
   EXPECT_NE(input_error([&] { o.Check(); }).find("background bands"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.box_restarts = 0;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("box restarts"), std::string::npos);
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -247,6 +251,9 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.box_background_bands = 0;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.box_restarts = 1;
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
 }
 
