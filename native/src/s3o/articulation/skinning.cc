@@ -132,6 +132,31 @@ Eigen::MatrixXd skinning_weights(const Eigen::MatrixXd& V, const GaussianBones& 
   return W;
 }
 
+GaussianBones carry_gaussian_bones(const GaussianBones& bones, const Eigen::MatrixXd& V_before,
+                                   const Eigen::MatrixXd& V_after, const Eigen::MatrixXd& W) {
+  bones.Check();
+  const int B = bones.size();
+  if (V_before.cols() != 3 || V_after.rows() != V_before.rows() || V_after.cols() != 3)
+    throw InputError("the vertices before and after the move must be two N x 3 matrices");
+  if (W.rows() != V_before.rows() || W.cols() != B)
+    throw InputError("the skin weights must have one row per vertex and one column per bone");
+  const Eigen::MatrixXd D = V_after - V_before;
+  if (!D.allFinite()) throw InputError("the mesh has vertices with non-finite coordinates");
+  // Each bone follows the vertices it dominates: a soft mean would also count the body's
+  // vertices near a joint, which hold a little of a limb's weight but did not move with it.
+  const std::vector<int> dominant = dominant_bones(W);
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(B, 3);
+  std::vector<int> count(B, 0);
+  for (int n = 0; n < static_cast<int>(dominant.size()); ++n) {
+    sum.row(dominant[n]) += D.row(n);
+    ++count[dominant[n]];
+  }
+  GaussianBones out = bones;
+  for (int b = 0; b < B; ++b)
+    if (count[b] > 0) out.centers.row(b) += sum.row(b) / count[b];
+  return out;
+}
+
 std::vector<SkinRow> sparse_skin(const Eigen::MatrixXd& W, double threshold) {
   const int N = static_cast<int>(W.rows());
   std::vector<SkinRow> rows(N);

@@ -66,6 +66,15 @@ T gaussian_bone_log_density(const T* x, const S* center, const S* precision) {
 Eigen::MatrixXd skinning_weights(const Eigen::MatrixXd& V, const GaussianBones& bones,
                                  const SkinningOptions& options = {});
 
+// The Gaussian bones carried along when the vertices they skin move from V_before to
+// V_after (both N x 3; W: N x B, the weights at V_before): each centre moves by the mean
+// displacement of the vertices it dominates in W, so that skinning_weights(V_after,
+// result) gives a limb that moved off its bone back to that bone (the bone's own Gaussian
+// would hand it to the body). Orientations and scales are kept; a bone that dominates no
+// vertex keeps its centre. Throws InputError when the shapes do not agree.
+GaussianBones carry_gaussian_bones(const GaussianBones& bones, const Eigen::MatrixXd& V_before,
+                                   const Eigen::MatrixXd& V_after, const Eigen::MatrixXd& W);
+
 // The nonzeros of W per vertex, for the posing of one vertex in a cost functor.
 struct SkinRow {
   int count = 0;                        // number of bones used, 0..4

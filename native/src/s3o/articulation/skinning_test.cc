@@ -100,6 +100,60 @@ TEST(ArticulationSkinning, DegenerateInputsAreGuarded) {
   EXPECT_THROW(gaussian_bones_from_skeleton(Skeleton{}), Error);
 }
 
+TEST(ArticulationSkinning, CarriedGaussianBonesFollowTheirVertices) {
+  // A body along x and a thin leg hanging from its middle.
+  Skeleton s;
+  Bone body, leg;
+  body.name = "body";
+  body.head = Eigen::Vector3d(0, 0, 0);
+  body.tail = Eigen::Vector3d(2, 0, 0);
+  body.radius = 0.3;
+  leg.name = "leg";
+  leg.parent = 0;
+  leg.head = Eigen::Vector3d(1, 0, 0);
+  leg.tail = Eigen::Vector3d(1, -1, 0);
+  leg.radius = 0.1;
+  s.bones = {body, leg};
+  const GaussianBones g = gaussian_bones_from_skeleton(s);
+  std::vector<Eigen::RowVector3d> points;
+  for (int i = 0; i <= 20; ++i) points.emplace_back(0.1 * i, 0.3, 0);                  // the back
+  for (int i = 2; i <= 9; ++i)
+    for (double x : {0.9, 1.1}) points.emplace_back(x, -0.1 * i, 0);                   // the leg
+  const int N = static_cast<int>(points.size());
+  Eigen::MatrixXd V(N, 3);
+  for (int n = 0; n < N; ++n) V.row(n) = points[n];
+  const Eigen::MatrixXd W = skinning_weights(V, g);
+  const std::vector<int> before = dominant_bones(W);
+
+  // Unmoved: nothing changes. Moved as a whole: the bones move with the vertices and the
+  // weights stay.
+  const GaussianBones same = carry_gaussian_bones(g, V, V, W);
+  EXPECT_NEAR((same.centers - g.centers).norm(), 0, 1e-15);
+  const Eigen::RowVector3d shift(0.3, -0.2, 0.5);
+  const Eigen::MatrixXd moved = V.rowwise() + shift;
+  const GaussianBones along = carry_gaussian_bones(g, V, moved, W);
+  for (int b = 0; b < 2; ++b) EXPECT_NEAR((along.centers.row(b) - g.centers.row(b) - shift).norm(), 0, 1e-12);
+  EXPECT_NEAR((skinning_weights(moved, along) - W).cwiseAbs().maxCoeff(), 0, 1e-9);
+
+  // The leg's vertices moved 0.5 along x (a shape fit that put the leg beside its bone):
+  // the bone's own Gaussian gives them to the body, the carried one keeps them on the leg.
+  Eigen::MatrixXd fitted = V;
+  int leg_vertices = 0;
+  for (int n = 0; n < N; ++n)
+    if (before[n] == 1) fitted(n, 0) += 0.5, ++leg_vertices;
+  ASSERT_GE(leg_vertices, 10);
+  const std::vector<int> stale = dominant_bones(skinning_weights(fitted, g));
+  const std::vector<int> carried = dominant_bones(skinning_weights(fitted, carry_gaussian_bones(g, V, fitted, W)));
+  int lost = 0;
+  for (int n = 0; n < N; ++n) {
+    lost += before[n] == 1 && stale[n] == 0;
+    EXPECT_EQ(carried[n], before[n]) << "vertex " << n;
+  }
+  EXPECT_EQ(lost, leg_vertices);
+  EXPECT_THROW(carry_gaussian_bones(g, V, V.topRows(3), W), InputError);
+  EXPECT_THROW(carry_gaussian_bones(g, V, V, W.leftCols(1)), InputError);
+}
+
 TEST(ArticulationSkinning, TemplatedLogDensityMatchesPrecision) {
   const GaussianBones g = gaussian_bones_from_skeleton(chain(2));
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Q = g.precision(1);

@@ -132,9 +132,14 @@ ArticulatedModel fit_coarse_model(const ArticulatedModel& initial, const Footage
     request.threads = threads;
     const double b = fit_end * round / options.rounds, e = fit_end * (round + 1) / options.rounds;
     solve_energy(state, obs, options.energy, request, &clock, b, e, device);
+    if (request.move_shape && options.hold_shape_depth) state.vertices.col(2) = initial.vertices.col(2);
     clock.tick(e, "coarse fit: round " + std::to_string(round + 1) + " of " + std::to_string(options.rounds));
   }
-  // Skin weights of the fitted shape from the same Gaussian bones.
+  // Skin weights of the fitted shape from the Gaussian bones carried with the vertices
+  // they skin: the fit moves thin limbs off their bones (creature-s2: the lower front legs
+  // by twice their radius), and the bones' own Gaussians would give them to the body.
+  state.gaussians = carry_gaussian_bones(state.gaussians, initial.vertices, Eigen::MatrixXd(state.vertices),
+                                         initial.weights);
   state.weights = skinning_weights(Eigen::MatrixXd(state.vertices), state.gaussians);
   state.refresh(options.energy.rigidity_lambda);
 

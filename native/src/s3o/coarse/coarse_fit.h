@@ -7,13 +7,14 @@
 //   defines the rest pose),
 // - the neighbours' root and bone rotations,
 // - the canonical shape (per-vertex positions, with the Laplacian of their displacement and
-//   the symmetry about z = 0 as regularisers),
+//   the symmetry about z = 0 as regularisers; their depth is set back after each round),
 // and the correspondences are re-found. The first rounds move only the camera and the
 // motion, so that the shape does not absorb a misplaced camera. Part silhouettes (the part
 // masks of the 2D skeleton's branches, standing in for DINO parts) pull the vertices
-// dominated by bone b into bone b's region. At the end every other frame gets a root pose
-// of its own (a short root-only fit propagated outwards), so the coarse bundle already
-// follows the subject.
+// dominated by bone b into bone b's region. The fitted shape's skin comes from the Gaussian
+// bones carried with their vertices (carry_gaussian_bones, articulation/skinning.h). At the
+// end every other frame gets a root pose of its own (a short root-only fit propagated
+// outwards), so the coarse bundle already follows the subject.
 #pragma once
 
 #include <vector>
@@ -41,6 +42,11 @@ struct CoarseFitOptions {
   // (cos 20 degrees = 0.94), so a free root drifts there, and the fine phase, which tracks
   // every frame outwards from it, inherits the error (horse-gallop: 19 degrees of yaw).
   bool hold_canonical_view = true;
+  // The shape keeps the lift's depth (canonical z, toward the canonical camera): the side
+  // view does not see it and the neighbours see it only weakly, so limbs drifted across
+  // the body (creature-s2: both lower front legs by a tenth of the body length, each onto
+  // the other's side), which misplaces them in every other view.
+  bool hold_shape_depth = true;
   int rigid_rounds = 2;    // first rounds: camera and motion only
   int rounds = 7;          // ICP rounds in all
   int iterations = 10;     // Levenberg-Marquardt iterations per round

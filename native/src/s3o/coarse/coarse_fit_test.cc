@@ -150,6 +150,81 @@ TEST(CoarseFit, PartSilhouettesPullBonesIntoTheirRegions) {
   EXPECT_THROW(fit_coarse_model(model, footage, Flow{}, bad), InputError);
 }
 
+// The truth's leg stands beside its bone, so the fit moves the leg's vertices off the bone:
+// the fitted shape's skin (from the Gaussian bones carried with their vertices) keeps them
+// on the leg's bone, where the bones' own Gaussians hand them to other bones.
+TEST(CoarseFit, SkinFollowsTheVerticesTheFitMoves) {
+  const ArticulatedModel start = quadruped_model(1);
+  const int B = start.skeleton.size();
+  const std::vector<int> before = dominant_bones(start.weights);
+  std::vector<int> count(B, 0), children(B, 0);
+  for (int b : before) ++count[b];
+  for (const Bone& bone : start.skeleton.bones)
+    if (bone.parent >= 0) ++children[bone.parent];
+  int leg = -1;
+  for (int b = 1; b < B; ++b)
+    if (children[b] == 0 && (leg < 0 || count[b] > count[leg])) leg = b;
+  ASSERT_GE(leg, 1);
+  ASSERT_GE(count[leg], 15);
+  ArticulatedModel truth = start;
+  const double shift = 2.0 * start.skeleton.bones[leg].radius;
+  for (int n = 0; n < start.num_vertices(); ++n)
+    if (before[n] == leg) truth.vertices(n, 0) += shift;
+  const Footage footage = render_footage(truth);
+
+  CoarseFitOptions options;
+  options.threads = 1;
+  options.root_rounds = 0;
+  const ArticulatedModel fitted = fit_coarse_model(start, footage, Flow{}, options);
+  EXPECT_NEAR((fitted.weights - skinning_weights(fitted.vertices, fitted.gaussians)).cwiseAbs().maxCoeff(), 0, 1e-12);
+  const std::vector<int> carried = dominant_bones(fitted.weights);
+  const std::vector<int> stale = dominant_bones(skinning_weights(fitted.vertices, start.gaussians));
+  double moved = 0;
+  int kept = 0, kept_stale = 0;
+  for (int n = 0; n < start.num_vertices(); ++n) {
+    if (before[n] != leg) continue;
+    moved += (fitted.vertices(n, 0) - start.vertices(n, 0)) / count[leg];
+    kept += carried[n] == leg;
+    kept_stale += stale[n] == leg;
+  }
+  std::printf("leg moved %.3f of %.3f; kept %d, with the bone's own Gaussian %d of %d\n", moved, shift, kept,
+              kept_stale, count[leg]);
+  EXPECT_GT(moved, 0.5 * shift);
+  EXPECT_GE(kept, 0.85 * count[leg]);
+  EXPECT_LT(kept_stale, kept - 0.15 * count[leg]);
+}
+
+// hold_shape_depth (the default): the shape moves in the canonical image plane only; the
+// silhouettes of the neighbours, seen at other poses, would move it in depth as well.
+TEST(CoarseFit, ShapeKeepsTheLiftsDepth) {
+  ArticulatedModel truth = quadruped_model(5);
+  truth.canonical_frame = 2;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (int t : {0, 1, 3, 4}) {
+    const FramePose& p = truth.poses[t];
+    const Eigen::Matrix3d R =
+        turn * Eigen::AngleAxisd(p.rotations.row(0).norm(), p.rotations.row(0).normalized().transpose())
+                   .toRotationMatrix();
+    truth.poses[t] = root_pose(R, p.translation, truth.skeleton.size());
+  }
+  const Eigen::RowVector3d centre = truth.vertices.colwise().mean();
+  truth.vertices.col(2) = ((truth.vertices.col(2).array() - centre(2)) * 1.3 + centre(2)).matrix();  // thicker
+  const Footage footage = render_footage(truth);
+  ArticulatedModel start = quadruped_model(5);
+  start.canonical_frame = 2;
+  CoarseFitOptions options;
+  options.threads = 1;
+  options.rounds = 4;
+  options.root_rounds = 0;
+  ASSERT_TRUE(options.hold_shape_depth);
+  const ArticulatedModel held = fit_coarse_model(start, footage, Flow{}, options);
+  EXPECT_EQ(held.vertices.col(2), start.vertices.col(2));
+  EXPECT_GT((held.vertices - start.vertices).cwiseAbs().maxCoeff(), 1e-4);  // it still moved
+  options.hold_shape_depth = false;
+  const ArticulatedModel free = fit_coarse_model(start, footage, Flow{}, options);
+  EXPECT_GT((free.vertices.col(2) - start.vertices.col(2)).cwiseAbs().maxCoeff(), 1e-4);
+}
+
 TEST(CoarseFit, EmptyCanonicalMaskAndBadOptionsAreClearErrors) {
   ArticulatedModel model = quadruped_model(2);
   Footage footage = render_footage(model);
