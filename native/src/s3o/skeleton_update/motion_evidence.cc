@@ -258,6 +258,18 @@ MotionEvidence remap_evidence(const MotionEvidence& ev, const std::vector<int>& 
   return out;
 }
 
+EdgeAgreement agreement_of(std::vector<double> cosines, double quantile) {
+  EdgeAgreement e;
+  std::sort(cosines.begin(), cosines.end());
+  e.frames = static_cast<int>(cosines.size());
+  if (!cosines.empty()) {
+    e.min_similarity = cosines.front();
+    e.similarity = cosines[static_cast<size_t>(quantile * (cosines.size() - 1))];
+  }
+  e.cosines = std::move(cosines);
+  return e;
+}
+
 std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,
                                           const MotionEvidence& ev,
                                           const SkeletonUpdateOptions& options) {
@@ -301,13 +313,10 @@ std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,
         cosines.push_back(cosine);
       }
     }
-    e.frames = static_cast<int>(cosines.size());
-    if (!cosines.empty()) {
-      std::sort(cosines.begin(), cosines.end());
-      e.min_similarity = cosines.front();
-      e.similarity = cosines[static_cast<size_t>(options.merge_quantile * (cosines.size() - 1))];
-    }
-    out.push_back(e);
+    EdgeAgreement a = agreement_of(std::move(cosines), options.merge_quantile);
+    a.child = e.child;
+    a.parent = e.parent;
+    out.push_back(std::move(a));
   }
   return out;
 }

@@ -97,7 +97,11 @@ struct EdgeAgreement {
   double similarity = 1;      // its options.merge_quantile quantile (compared with t_o)
   double min_similarity = 1;  // its minimum (the paper's statistic)
   int frames = 0;             // frame pairs of evidence
+  std::vector<double> cosines;  // the frames' similarities, ascending (frames of them)
 };
+// The agreement of the frame similarities `cosines` (any order): their count, minimum and
+// `quantile` quantile. parent and child are left unset.
+EdgeAgreement agreement_of(std::vector<double> cosines, double quantile);
 // One entry per non-root bone (index c - 1 for bone c). Bones without measurements get
 // frames = 0.
 std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,

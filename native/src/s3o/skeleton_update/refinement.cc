@@ -47,10 +47,12 @@ std::vector<uint8_t> merge_edges(const ArticulatedModel& model,
       const int mp = mirror[e.parent] >= 0 ? mirror[e.parent] : e.parent;
       if (mc > 0 && mc != e.child && model.skeleton.bones[mc].parent == mp) {
         const EdgeAgreement& m = agreement[mc - 1];
-        // Either side decides for both: noise in the flow (occlusion, motion blur) only
-        // lowers the agreement of bones that move together, so the side that agrees more
-        // is the better witness of the pair's true motion.
-        ok = qualifies(e) || qualifies(m);
+        // The two sides witness one joint, so both sides' frames are pooled and judged
+        // together: a side seen in few frames (the far leg, mostly hidden) counts for few,
+        // and a side that clearly bends vetoes a merge that the other side barely allows.
+        std::vector<double> both = e.cosines;
+        both.insert(both.end(), m.cosines.begin(), m.cosines.end());
+        ok = qualifies(agreement_of(std::move(both), options.merge_quantile));
       }
     }
     out[i] = ok;

@@ -116,8 +116,8 @@ struct SkeletonUpdateOptions {
   VisibilityOptions visibility;
   bool reliable_flow_only = true;
   // Mirrored bones (ArticulatedModel::symmetric_bones) decide together: a mirrored pair of
-  // edges merges when either qualifies, a mirrored pair of bones gets a new joint or grows
-  // when either does.
+  // edges merges when both sides' frames of evidence, pooled, qualify; a mirrored pair of
+  // bones gets a new joint or grows when either does.
   bool symmetric = true;
 
   // skeleton_update() reports the skeleton as changed when its structure changed or a

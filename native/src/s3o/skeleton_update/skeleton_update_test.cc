@@ -339,28 +339,35 @@ ArticulatedModel two_legged() {
 
 TEST(SkeletonUpdateMerge, MirroredEdgesDecideTogether) {
   const ArticulatedModel m = two_legged();
-  // Edges of bones 1..4; the left foot moves with its leg, the right one does not.
+  SkeletonUpdateOptions o;
+  // Edges of bones 1..4; edge c - 1 gets n frames of evidence at similarity v.
   std::vector<EdgeAgreement> a(4);
-  for (int c = 1; c <= 4; ++c) {
+  auto set = [&](int c, double v, int n) {
+    a[c - 1] = agreement_of(std::vector<double>(n, v), o.merge_quantile);
     a[c - 1].parent = m.skeleton.bones[c].parent;
     a[c - 1].child = c;
-    a[c - 1].similarity = 0.2;
-    a[c - 1].frames = 10;
-  }
-  a[2].similarity = 0.99;  // legL - footL
-  a[3].similarity = 0.5;   // legR - footR (its flow blurred or occluded)
-  SkeletonUpdateOptions o;
-  // The side that agrees decides for both: the feet merge into the legs on both sides.
+  };
+  set(1, 0.2, 30);
+  set(2, 0.2, 30);
+  // The left foot moves with its leg in 20 frames; the right one is seen in 2 (hidden
+  // behind the left), where it seems not to: it counts for 2 of 22 frames and both merge.
+  set(3, 0.99, 20);
+  set(4, 0.5, 2);
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 1}));
   o.symmetric = false;
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 0}));
-  // Neither side agrees: neither merges.
   o.symmetric = true;
-  a[2].similarity = 0.8;
+  // The right foot clearly bends against its leg in 10 frames: neither side merges, though
+  // the left alone would.
+  set(4, -0.9, 10);
+  EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 0, 0}));
+  // Neither side agrees: neither merges.
+  set(3, 0.8, 20);
+  set(4, 0.8, 20);
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 0, 0}));
   // The right foot unseen: the left decides for both.
-  a[2].similarity = 0.99;
-  a[3].frames = 0;
+  set(3, 0.99, 20);
+  set(4, 0.0, 0);
   EXPECT_EQ(merge_edges(m, a, o), (std::vector<uint8_t>{0, 0, 1, 1}));
   // And the merged model keeps the legs' symmetry.
   std::vector<int> group = {0, 1, 2, 1, 2};
