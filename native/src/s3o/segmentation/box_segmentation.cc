@@ -186,10 +186,10 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
     return mask;
   };
 
-  // The GrabCut alternation from the seed mask of `start` (the k-means seed), with the
-  // whole frame's background model (bands = 0) or with the banded one.
-  auto iterate = [&](uint64_t start, int bands) {
-    cv::Mat m = seed_mask(start);
+  // The GrabCut alternation from the seed mask `from` (of the k-means seed `start`), with
+  // the whole frame's background model (bands = 0) or with the banded one.
+  auto iterate = [&](const cv::Mat& from, uint64_t start, int bands) {
+    cv::Mat m = from.clone();
     for (int it = 0; it < o.iterations; ++it) {
       progress.check();
       const uint64_t seed = start + 17 * static_cast<uint64_t>(it);
@@ -215,9 +215,10 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
   // much that it must be the subject itself, whose colours the crowd or wall beside it
   // share (background_drop_max).
   auto run = [&](uint64_t start) {
-    cv::Mat mask = finish(iterate(start, 0), strokes);
+    const cv::Mat from = seed_mask(start);  // shared by the plain and the banded run
+    cv::Mat mask = finish(iterate(from, start, 0), strokes);
     if (o.background_bands > 1) {
-      const cv::Mat banded = finish(iterate(start, o.background_bands), strokes);
+      const cv::Mat banded = finish(iterate(from, start, o.background_bands), strokes);
       const double ratio = cv::countNonZero(banded) / std::max(1.0, static_cast<double>(cv::countNonZero(mask)));
       if (ratio <= 1 - o.background_drop_min && ratio >= 1 - o.background_drop_max) mask = banded;
     }
