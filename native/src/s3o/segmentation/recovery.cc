@@ -20,14 +20,10 @@ double masked_sum(const cv::Mat& values, const cv::Mat& mask) {
   return cv::sum(v)[0];
 }
 
-}  // namespace
-
-cv::Mat redetect_subject(const cv::Mat& image, const cv::Mat& pull, const cv::Mat& mask,
-                         const ColourModels& key, double reference_area,
-                         const RedetectOptions& o, const cv::Rect& region) {
-  CV_Assert(image.type() == CV_8UC3 && pull.type() == CV_32FC2 && mask.type() == CV_8UC1);
-  CV_Assert(image.size() == pull.size() && image.size() == mask.size());
-  if (key.subject.empty() || key.background.empty() || reference_area < 1) return cv::Mat();
+// Every pixel's log-odds of being the subject: the marked frame's colours and the motion
+// against the background.
+cv::Mat subject_evidence(const cv::Mat& image, const cv::Mat& pull, const cv::Mat& mask,
+                         const ColourModels& key, double reference_area, const RedetectOptions& o) {
   const cv::Rect all(0, 0, image.cols, image.rows);
   cv::Mat score = o.colour_weight *
                   colour_log_odds(image, all, key.subject, key.background, o.colour_limit);
@@ -57,13 +53,30 @@ cv::Mat redetect_subject(const cv::Mat& image, const cv::Mat& pull, const cv::Ma
       score += o.motion_weight * motion;
     }
   }
+  return score;
+}
 
+// The evidence cut by the graph cut inside `region` (empty = the whole frame).
+cv::Mat cut_in_region(const cv::Mat& image, const cv::Mat& score, const cv::Rect& region,
+                      double smoothness) {
   cv::Mat fixed = cv::Mat::zeros(image.size(), CV_8UC1);
   if (region.area() > 0) {
     fixed.setTo(kCutBackground);
-    fixed(region & all).setTo(kCutFree);
+    fixed(region & cv::Rect(0, 0, image.cols, image.rows)).setTo(kCutFree);
   }
-  const cv::Mat cut = graph_cut(image, score, fixed, o.smoothness);
+  return graph_cut(image, score, fixed, smoothness);
+}
+
+}  // namespace
+
+cv::Mat redetect_subject(const cv::Mat& image, const cv::Mat& pull, const cv::Mat& mask,
+                         const ColourModels& key, double reference_area,
+                         const RedetectOptions& o, const cv::Rect& region) {
+  CV_Assert(image.type() == CV_8UC3 && pull.type() == CV_32FC2 && mask.type() == CV_8UC1);
+  CV_Assert(image.size() == pull.size() && image.size() == mask.size());
+  if (key.subject.empty() || key.background.empty() || reference_area < 1) return cv::Mat();
+  const cv::Mat score = subject_evidence(image, pull, mask, key, reference_area, o);
+  const cv::Mat cut = cut_in_region(image, score, region, o.smoothness);
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(cut, labels, stats, centroids, 8, CV_32S);
   std::vector<double> evidence(n, 0.0);
@@ -103,6 +116,46 @@ cv::Mat redetect_subject(const cv::Mat& image, const cv::Mat& pull, const cv::Ma
       if (l[x] > 0 && touches[l[x]]) f[x] = 255;
   }
   return found;
+}
+
+cv::Mat emerged_parts(const cv::Mat& image, const cv::Mat& pull, const cv::Mat& mask,
+                      const ColourModels& key, double reference_area,
+                      const RedetectOptions& redetect, const EmergedOptions& o,
+                      const cv::Rect& region) {
+  CV_Assert(image.type() == CV_8UC3 && pull.type() == CV_32FC2 && mask.type() == CV_8UC1);
+  CV_Assert(image.size() == pull.size() && image.size() == mask.size());
+  cv::Mat out = cv::Mat::zeros(image.size(), CV_8UC1);
+  if (key.subject.empty() || key.background.empty() || reference_area < 1) return out;
+  const cv::Mat score = subject_evidence(image, pull, mask, key, reference_area, redetect);
+  const cv::Mat cut = cut_in_region(image, score, region, redetect.smoothness);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(cut, labels, stats, centroids, 8, CV_32S);
+  const int reach = std::max(1, static_cast<int>(std::lround(o.reach * std::sqrt(reference_area))));
+  const cv::Mat near_mask = dilated(mask, reach);
+  std::vector<double> evidence(n, 0.0);
+  std::vector<int> on_mask(n, 0), near(n, 0);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const float* s = score.ptr<float>(y);
+    const uchar* m = mask.ptr<uchar>(y);
+    const uchar* g = near_mask.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      if (l[x] == 0) continue;
+      evidence[l[x]] += s[x];
+      if (m[x]) ++on_mask[l[x]];
+      if (g[x]) ++near[l[x]];
+    }
+  }
+  // The pieces in the order of their labels (the image's raster order): repeatable.
+  double room = o.max_area * reference_area - cv::countNonZero(mask);
+  for (int i = 1; i < n; ++i) {
+    const double area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area < o.min_area * reference_area || on_mask[i] > 0.1 * area || near[i] == 0) continue;
+    if (evidence[i] < o.min_evidence * area || area > room) continue;
+    out.setTo(255, labels == i);
+    room -= area;
+  }
+  return out;
 }
 
 bool LossTracker::update(double area) {

@@ -40,6 +40,26 @@ cv::Mat redetect_subject(const cv::Mat& image, const cv::Mat& pull, const cv::Ma
                          const ColourModels& key, double reference_area,
                          const RedetectOptions& options, const cv::Rect& region = cv::Rect());
 
+// Parts of the subject seen again beside an occluder: a subject that walks behind a post
+// or a trunk keeps, frame by frame, only the part that has not gone behind it yet (the
+// warped mask cannot cross the occluder), while the part that went first comes out on the
+// far side, beyond the reach of propagation; redetect_subject keeps the mask (the part
+// left has the surer mean evidence). The region is cut as redetect_subject does; the
+// pieces at most a tenth on `mask`, within `reach` of it, of at least `min_area` of
+// `reference_area`, whose mean log-odds reach `min_evidence`, are returned (CV_8UC1 0/255,
+// no pixel set when none), in raster order while `mask` and they stay within `max_area`
+// times `reference_area`.
+struct EmergedOptions {
+  double min_evidence = 4.5;  // mean log-odds of a piece (the colours alone give at most 4)
+  double reach = 0.7;         // from the mask, times sqrt(reference_area) pixels
+  double min_area = 0.05;     // of reference_area
+  double max_area = 1.2;      // mask and pieces together, of reference_area
+};
+cv::Mat emerged_parts(const cv::Mat& image, const cv::Mat& pull, const cv::Mat& mask,
+                      const ColourModels& key, double reference_area,
+                      const RedetectOptions& redetect, const EmergedOptions& options,
+                      const cv::Rect& region = cv::Rect());
+
 // Tracks whether the subject is lost: its area fell below `collapse` times the largest
 // area of the last `window` frames. Then the reference area stays that largest one until
 // a re-detection succeeds.

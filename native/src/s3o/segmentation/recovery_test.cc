@@ -77,6 +77,80 @@ TEST(RecoveryRedetect, FindsTheSubjectInTheRegionOnly) {
   EXPECT_TRUE(redetect_subject(clip.frames[11], pull, empty, key, area, ro, elsewhere).empty());
 }
 
+// A subject half behind a post: the mask holds the part left of it; the part right of it
+// (it came out first) has the marked frame's colours and moves against the background.
+namespace {
+
+struct HalfBehindAPost {
+  cv::Mat image, pull, mask, right, truth;
+  ColourModels key;
+  double area = 0;
+};
+
+HalfBehindAPost half_behind_a_post() {
+  const auto clip = testing::moving_subject(12, cv::Size(240, 160));
+  HalfBehindAPost b;
+  b.key = fit_colour_models(clip.frames[0], clip.masks[0], 5, 0, 1);
+  b.area = cv::countNonZero(clip.masks[0]);
+  b.image = clip.frames[11].clone();
+  b.truth = clip.masks[11];
+  const cv::Rect s = cv::boundingRect(b.truth);
+  const int post = s.x + s.width / 2;  // a grey post 12 pixels wide through the middle
+  const cv::Rect bar(post - 6, 0, 12, b.image.rows);
+  b.image(bar).setTo(cv::Scalar(128, 128, 128));
+  cv::Mat left = b.truth.clone(), right = b.truth.clone();
+  left.colRange(post - 6, left.cols).setTo(0);
+  right.colRange(0, post + 6).setTo(0);
+  b.mask = left;
+  b.right = right;
+  // Still background and post; the subject moves 3 pixels a frame.
+  b.pull = cv::Mat(b.image.size(), CV_32FC2, cv::Scalar(0, 0));
+  b.pull.setTo(cv::Scalar(-3, 0), left | right);
+  return b;
+}
+
+}  // namespace
+
+TEST(RecoveryEmerged, FindsThePartBeyondThePost) {
+  const HalfBehindAPost b = half_behind_a_post();
+  const cv::Mat parts = emerged_parts(b.image, b.pull, b.mask, b.key, b.area, RedetectOptions(),
+                                      EmergedOptions());
+  EXPECT_GT(testing::iou(parts, b.right), 0.8);
+  EXPECT_EQ(cv::countNonZero(parts & b.mask), 0);  // only what the mask lacks
+}
+
+TEST(RecoveryEmerged, NothingBeyondTheReachOrOutsideTheRegion) {
+  const HalfBehindAPost b = half_behind_a_post();
+  EmergedOptions near;
+  near.reach = 0.02;  // under 3 pixels: the post (12 pixels) is wider
+  EXPECT_EQ(cv::countNonZero(emerged_parts(b.image, b.pull, b.mask, b.key, b.area,
+                                           RedetectOptions(), near)), 0);
+  const cv::Rect elsewhere(0, 0, 40, 40);
+  EXPECT_EQ(cv::countNonZero(emerged_parts(b.image, b.pull, b.mask, b.key, b.area,
+                                           RedetectOptions(), EmergedOptions(), elsewhere)), 0);
+}
+
+TEST(RecoveryEmerged, WeakEvidenceIsNotEnough) {
+  const HalfBehindAPost b = half_behind_a_post();
+  // Without the motion the colours alone (at most 4) do not reach the default 4.5.
+  const cv::Mat still(b.image.size(), CV_32FC2, cv::Scalar(0, 0));
+  EXPECT_EQ(cv::countNonZero(emerged_parts(b.image, still, b.mask, b.key, b.area,
+                                           RedetectOptions(), EmergedOptions())), 0);
+}
+
+// The subject walks behind a post 20 pixels wide: frame by frame the mask keeps only the
+// part left of the post, since the warped mask cannot cross it, while the part that went
+// first comes out on the right; the parts seen again beside the post keep the whole subject.
+TEST(RecoveryPropagation, PartsSeenAgainBesideAPost) {
+  const auto clip = testing::behind_a_post(30, cv::Size(320, 200), 3.0, 150, 20);
+  SegmentationOptions o = options_for(clip);
+  const auto masks = segment_video(clip.frames, clip.frames[0].size(), o);
+  EXPECT_GT(mean_iou(masks, clip.masks, 0, 29), 0.9);
+  o.emerge_evidence = 0;
+  const auto plain = segment_video(clip.frames, clip.frames[0].size(), o);
+  EXPECT_LT(mean_iou(plain, clip.masks, 0, 29), 0.8);
+}
+
 TEST(RecoveryOptions, BadSettingsAreNamed) {
   SegmentationOptions o;
   o.box_x1 = o.box_y1 = 10;
@@ -86,6 +160,14 @@ TEST(RecoveryOptions, BadSettingsAreNamed) {
     FAIL() << "no error";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("lost fraction"), std::string::npos) << e.what();
+  }
+  o.lost_fraction = 0.7;
+  o.emerge_reach = 0;
+  try {
+    o.Check();
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("beside an occluder"), std::string::npos) << e.what();
   }
 }
 

@@ -122,6 +122,9 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
   ro.motion_weight = o.recover_motion_weight;
   ro.bias = o.recover_bias;
   ro.smoothness = o.smoothness;
+  EmergedOptions eo;
+  eo.min_evidence = o.emerge_evidence;
+  eo.reach = o.emerge_reach;
   for (const int step : {+1, -1}) {
     ColourModels running = key;
     LossTracker loss(o.lost_fraction, 8);
@@ -131,6 +134,7 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
     cv::Point2d velocity(0, 0);
     cv::Point2d last_centre(last_box.x + 0.5 * last_box.width, last_box.y + 0.5 * last_box.height);
     int lost_frames = 0, stuck = 0;
+    std::vector<double> recent_areas;  // of the last 8 frames, as propagated
     int t = k + step;
     while (t >= 0 && t < T) {
       // The flows of the next chunk of frames, in parallel; each task writes its own slot,
@@ -183,6 +187,8 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
         // Stuck (the cap kept the warped mask twice running: the evidence no longer sees the
         // subject there): search too, lest the cap lock in a subject that is gone.
         const bool lost = o.recover && loss.update(area);
+        recent_areas.push_back(area);
+        if (recent_areas.size() > 8) recent_areas.erase(recent_areas.begin());
         if (o.recover && (lost || stuck >= 2)) {
           ++lost_frames;
           const double reference = lost ? loss.reference_area() : std::max(1, area);
@@ -202,6 +208,24 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
             loss.found(area);
             lost_frames = 0;
             stuck = 0;
+          }
+        }
+        // Shrinking (a part gone behind an occluder): look beside the mask for the part
+        // that came out on the far side.
+        const double recent_largest = *std::max_element(recent_areas.begin(), recent_areas.end());
+        const double reference =
+            loss.lost() ? std::max(recent_largest, loss.reference_area()) : recent_largest;
+        if (o.recover && o.emerge_evidence > 0 && area > 0 && area < o.emerge_below * reference) {
+          const double m = o.recover_search * std::sqrt(reference);
+          const cv::Rect b = cv::boundingRect(masks[u]);
+          const cv::Rect region(static_cast<int>(b.x - m), static_cast<int>(b.y - m),
+                                static_cast<int>(b.width + 2 * m), static_cast<int>(b.height + 2 * m));
+          const cv::Mat parts =
+              emerged_parts(frames[u], pull[i], masks[u], key, reference, ro, eo, region);
+          if (cv::countNonZero(parts) > 0) {
+            masks[u] |= parts;
+            apply_strokes(masks[u], plan.strokes[u]);
+            area = cv::countNonZero(masks[u]);
           }
         }
         if (!loss.lost() && stuck < 2) lost_frames = 0;
@@ -287,6 +311,12 @@ void SegmentationOptions::Check() const {
   require(recover_search >= 0 && recover_search <= 10 && std::isfinite(recover_search),
           "the recovery search must be between 0 and 10 times the subject's size");
   weight(recover_motion_weight, "recovery motion weight");
+  require(emerge_evidence >= 0 && std::isfinite(emerge_evidence),
+          "the evidence of a part seen again beside an occluder must not be negative (0 = off)");
+  require(emerge_reach > 0 && emerge_reach <= 10,
+          "the reach of a part seen again beside an occluder must be in (0, 10] of the subject's size");
+  require(emerge_below > 0 && emerge_below <= 1,
+          "the area fraction below which parts seen again beside an occluder are sought must be in (0, 1]");
   require(std::isfinite(recover_bias), "the recovery bias must be a number");
   weight(shape_gain, "shape gain");
   weight(smoothness, "smoothness");
@@ -454,7 +484,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
                 o.min_piece, o.max_area_change, o.band, o.sigma_min, o.confidence_cutoff,
                 o.flow_consistency, o.motion_stray};
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
-                  o.recover_bias};
+                  o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
   j["seed"] = o.seed;
   return j.dump();
 }

@@ -11,7 +11,8 @@
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
 //    SnapCut), the marked frame's colour models, the motion cue, a contrast-sensitive graph
 //    cut, and a cap on how much the area may change per frame; a subject lost behind an
-//    occluder is searched for again around where it was last seen (recovery.h).
+//    occluder is searched for again around where it was last seen, and the part of a
+//    shrinking subject that came out on the far side of an occluder is added (recovery.h).
 // The defaults are what measured best on DAVIS (see segmentation_davis_test.cc).
 //
 // Coordinates: continuous pixels, (0, 0) the top-left corner (footage/footage.h). The box
@@ -97,6 +98,14 @@ struct SegmentationOptions {
   double recover_search = 1.0;
   double recover_motion_weight = 2.0;  // RedetectOptions::motion_weight
   double recover_bias = -1.0;          // RedetectOptions::bias
+  // Parts seen again beside an occluder (recovery.h emerged_parts): when the area is below
+  // `emerge_below` of its largest over the last 8 frames (or before the subject was lost),
+  // pieces of the search that lie within `emerge_reach` of the subject's size from the
+  // mask and whose mean log-odds reach `emerge_evidence` join the mask (libby's dog
+  // walking behind a trunk or a post). emerge_evidence 0 = off.
+  double emerge_evidence = 4.5;
+  double emerge_reach = 0.7;
+  double emerge_below = 0.9;
   uint64_t seed = 0;  // of the k-means in every colour model
 
   // Throws InputError naming the setting: a box that covers nothing (zero area or

@@ -69,6 +69,18 @@ inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.
   return clip;
 }
 
+// moving_subject passing behind a grey post (columns `post_x` to `post_x + post_width - 1`
+// of every frame) that hides the subject's part behind it: the true masks leave it out.
+inline SyntheticClip behind_a_post(int frames, cv::Size size, double speed, int post_x, int post_width) {
+  SyntheticClip clip = moving_subject(frames, size, speed);
+  const cv::Rect post = cv::Rect(post_x, 0, post_width, size.height) & cv::Rect(0, 0, size.width, size.height);
+  for (int t = 0; t < frames; ++t) {
+    clip.frames[t](post).setTo(cv::Scalar(128, 128, 128));
+    clip.masks[t](post).setTo(0);
+  }
+  return clip;
+}
+
 // One still frame (twice, so there is a neighbour) of a subject before a horizon: ground
 // and sky of many colours (cells of random tints) and, across the whole width behind the
 // subject's upper part, a hedge whose colours are close to the subject's own (as the dark
