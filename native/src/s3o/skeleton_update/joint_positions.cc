@@ -26,7 +26,14 @@ JointUpdate update_joints(const ArticulatedModel& model, const SkeletonUpdateOpt
         ++count;
       }
     if (count > 0) {
-      head[c] = sum / count;
+      const Eigen::Vector3d mean = sum / count;
+      const Eigen::Vector3d edge = S.bones[c].tail - S.bones[c].head;
+      if (options.joints_along_edge && edge.norm() > 1e-12) {
+        const Eigen::Vector3d d = edge.normalized();
+        head[c] += (mean - head[c]).dot(d) * d;
+      } else {
+        head[c] = mean;
+      }
       ++out.moved;
     } else {
       ++out.kept;

@@ -2,7 +2,9 @@
 // canonical position of the vertices V_ij whose skin weights for both are at least t_r
 // (0.4); bone lengths then follow from the joints.
 // In our skeleton a joint is a child's head, so:
-//  - each child's head moves to its joint with its parent (kept where V_ij is empty);
+//  - each child's head moves to its joint with its parent (kept where V_ij is empty); with
+//    options.joints_along_edge only along the child's edge, to the level of that mean
+//    (V_ij is a patch of skin, whose mean is off the bone);
 //  - a bone with children ends at the joint of its continuing child (the child whose head
 //    was nearest its tail), so its length is the distance between its two joints;
 //  - a leaf (one joint only) ends at the far end of its part along its edge, so its length

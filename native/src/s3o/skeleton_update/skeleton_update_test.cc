@@ -552,6 +552,32 @@ TEST(SkeletonUpdateJoints, JointsLandBetweenTheirBones) {
   EXPECT_GT(j.max_shift, 0.05);
 }
 
+TEST(SkeletonUpdateJoints, AJointSlidesAlongItsBoneToThePatchOfSkinAboveIt) {
+  ArticulatedModel m = chain_model(3, 2);
+  m.skeleton.bones[1].head.x() = 1.3;
+  m.skeleton.bones[0].tail.x() = 1.3;
+  // Only the upper half of the skin blends bones 0 and 1: elsewhere each vertex keeps its
+  // strongest bone, so the vertices above joint 1 are a patch on one side of the tube.
+  int patch = 0;
+  for (int n = 0; n < m.num_vertices(); ++n) {
+    if (m.vertices(n, 1) > 0.05 && m.weights(n, 0) >= 0.4 && m.weights(n, 1) >= 0.4) ++patch;
+    if (m.vertices(n, 1) > 0.05) continue;
+    Eigen::Index b;
+    m.weights.row(n).maxCoeff(&b);
+    m.weights.row(n).setZero();
+    m.weights(n, b) = 1;
+  }
+  ASSERT_GE(patch, 3);
+  SkeletonUpdateOptions o = quiet();
+  const Bone along = update_joints(m, o).edit.model.skeleton.bones[1];
+  EXPECT_NEAR(along.head.x(), 1, 0.1) << "the patch is where the two parts meet";
+  EXPECT_NEAR(along.head.y(), 0, 1e-9) << "it stays on its bone, inside the tube";
+  EXPECT_NEAR(along.head.z(), 0, 1e-9);
+  o.joints_along_edge = false;
+  const Bone mean = update_joints(m, o).edit.model.skeleton.bones[1];
+  EXPECT_GT(mean.head.y(), 0.1) << "the paper's mean goes to the skin";
+}
+
 // --- growth -----------------------------------------------------------------------------------
 
 TEST(SkeletonUpdateGrowth, AnElongatedEndPartIsSplitIntoKSections) {
