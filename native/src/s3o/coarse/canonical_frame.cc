@@ -89,4 +89,17 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
   return choice;
 }
 
+int most_paired_frame(const std::vector<int>& pairs, const CanonicalFrameChoice& choice) {
+  if (pairs.size() != choice.ratios.size())
+    throw Error("most_paired_frame: " + std::to_string(pairs.size()) + " pair counts for " +
+                std::to_string(choice.ratios.size()) + " frames");
+  int best = -1;
+  for (int t = 0; t < static_cast<int>(pairs.size()); ++t) {
+    if (pairs[t] <= 0) continue;
+    if (best < 0 || pairs[t] > pairs[best] || (pairs[t] == pairs[best] && choice.ratios[t] > choice.ratios[best]))
+      best = t;
+  }
+  return best;
+}
+
 }  // namespace s3o

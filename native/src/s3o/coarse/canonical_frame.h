@@ -4,7 +4,9 @@
 // quality of their skeleton. The ratio is smoothed over time first: the stride swings a
 // frame's ratio by more than a turn of 15 degrees does (cos 15 = 0.97), while the view
 // turns slowly, so the peak of the smoothed ratio is nearer the true side view; the frames
-// near that peak then compete by their own ratio and skeleton.
+// near that peak then compete by their own ratio and skeleton. When the chosen frame's
+// lift pairs no limbs, the frame whose lift pairs the most is lifted instead
+// (most_paired_frame; the lifting itself is in coarse/coarse_shape.cc).
 #pragma once
 
 #include <string>
@@ -31,6 +33,13 @@ struct CanonicalFrameOptions {
   // Skip frames whose mask touches the image border (a cut-off subject) unless every
   // frame does.
   bool avoid_border = true;
+  // When the chosen frame's lift pairs no limbs (a person whose legs point different ways
+  // in a scissor pose), lift the frame that pairs the most instead: without pairs every
+  // bone lies in one plane, and symmetry and the limb-swap hypotheses have nothing to
+  // work on (breakdance: frame 48 pairs nothing, frame 72 both arms and both legs). Only
+  // then: where the chosen frame has a pair, it stays (choosing by pairs first measured
+  // worse on dog, horsejump-high and creature-s1).
+  bool paired_fallback = true;
 
   void Check() const;  // throws InputError naming the setting at fault
 };
@@ -48,5 +57,11 @@ struct CanonicalFrameChoice {
 // options.frame is out of range.
 CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skeletons,
                                             const CanonicalFrameOptions& options = {});
+
+// The fallback frame (CanonicalFrameOptions::paired_fallback): `pairs` (T) holds the
+// symmetric pairs of each frame's lift, -1 for a frame not considered. The frame with the
+// most pairs; among equals the larger extent ratio (choice.ratios, T), then the earlier
+// frame. -1 when no frame has a pair.
+int most_paired_frame(const std::vector<int>& pairs, const CanonicalFrameChoice& choice);
 
 }  // namespace s3o

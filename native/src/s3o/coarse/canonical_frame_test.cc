@@ -129,5 +129,21 @@ TEST(CanonicalFrame, UserChoiceAndErrors) {
   EXPECT_EQ(choose_canonical_frame({skeleton2d(disc), skeleton2d(disc)}).frame, 0);
 }
 
+TEST(CanonicalFrame, MostPairedFrameIsTheFallback) {
+  CanonicalFrameChoice choice;
+  choice.ratios = {2.0, 1.1, 1.5, 1.5, 0.9};
+  // Frame 0 (the widest) was not considered; frames 2 and 3 pair two limbs each, and the
+  // earlier of equal ratios wins.
+  EXPECT_EQ(most_paired_frame({-1, 1, 2, 2, 0}, choice), 2);
+  // More pairs beat a larger ratio.
+  EXPECT_EQ(most_paired_frame({-1, 1, 2, 3, 0}, choice), 3);
+  // Equal pairs: the larger ratio.
+  choice.ratios[3] = 1.6;
+  EXPECT_EQ(most_paired_frame({-1, 1, 2, 2, 0}, choice), 3);
+  // No frame pairs anything: no fallback.
+  EXPECT_EQ(most_paired_frame({-1, 0, 0, -1, 0}, choice), -1);
+  EXPECT_THROW(most_paired_frame({1, 2}, choice), Error);
+}
+
 }  // namespace
 }  // namespace s3o

@@ -94,7 +94,36 @@ CoarseShape build_coarse_shape(const Footage& footage, const CoarseOptions& opti
   const cv::Mat& frame = footage.frames[c];
   const cv::Mat& mask = footage.masks[c];
   out.lifted = lift_skeleton(out.skeletons2d[c], frame.type() == CV_8UC3 ? frame : cv::Mat(), mask, options.lift);
-  out.canonical_parts = bone_part_labels(mask, out.skeletons2d[c], out.lifted);
+  if (options.canonical.paired_fallback && options.canonical.frame < 0 && options.lift.symmetry &&
+      out.lifted.pairs.empty()) {
+    // The frames that were not cut off (all when every one is), lifted for their pairs.
+    bool all_border = true;
+    for (const auto& s : out.skeletons2d) all_border = all_border && s.touches_border;
+    std::vector<int> pairs(T, -1);
+    for (int t = 0; t < T; ++t) {
+      if (t == c || (!all_border && out.skeletons2d[t].touches_border)) continue;
+      const cv::Mat& ft = footage.frames[t];
+      try {
+        pairs[t] = static_cast<int>(
+            lift_skeleton(out.skeletons2d[t], ft.type() == CV_8UC3 ? ft : cv::Mat(), footage.masks[t], options.lift)
+                .pairs.size());
+      } catch (const InputError&) {
+        // An empty mask has nothing to lift: not a candidate.
+      }
+      progress.check();
+    }
+    const int f = most_paired_frame(pairs, out.canonical);
+    if (f >= 0) {
+      out.canonical.reason += "; it pairs no limbs, frame " + std::to_string(f) + " pairs " +
+                              std::to_string(pairs[f]) + " and was taken instead";
+      out.canonical.frame = out.canonical_frame = f;
+      const cv::Mat& ff = footage.frames[f];
+      out.lifted = lift_skeleton(out.skeletons2d[f], ff.type() == CV_8UC3 ? ff : cv::Mat(), footage.masks[f],
+                                 options.lift);
+    }
+  }
+  out.canonical_parts =
+      bone_part_labels(footage.masks[out.canonical_frame], out.skeletons2d[out.canonical_frame], out.lifted);
   out.capsules = bone_capsules(out.lifted);
   out.seconds["lift"] = seconds_since(t0);
   progress.report("coarse", 0.35, "3D skeleton of " + std::to_string(out.lifted.skeleton.size()) + " bones");

@@ -94,6 +94,46 @@ TEST(CoarseShape, SyntheticQuadrupedEndToEnd) {
   EXPECT_GT(cv::norm(overlay, footage.frames[4], cv::NORM_L1), 0);
 }
 
+// A frame whose limbs pair with nothing (a body with two limbs of different sides,
+// thicknesses and directions, the widest view) and the quadruped's side view: the wide
+// frame wins the extent ratio, but its lift has no pairs, so the side view is lifted.
+TEST(CoarseShape, AFrameWithoutPairsFallsBackToThePairedFrame) {
+  const cv::Size size(480, 300);
+  Footage f;
+  f.original_size = f.working_size = size;
+  cv::Mat wide = cv::Mat::zeros(size, CV_8UC1);
+  cv::line(wide, cv::Point(60, 150), cv::Point(420, 150), 255, 40);   // the body
+  cv::line(wide, cv::Point(140, 150), cv::Point(70, 90), 255, 16);    // a limb up and back
+  cv::line(wide, cv::Point(340, 150), cv::Point(420, 215), 255, 16);  // another down and forward
+  cv::Mat wide_frame(size, CV_8UC3, cv::Scalar(128, 128, 128));
+  wide_frame.setTo(cv::Scalar(60, 110, 170), wide);
+  f.frames = {wide_frame, testing_shapes::quadruped_frame(size, 0, 0.75)};
+  f.masks = {wide, testing_shapes::quadruped(size, 0, 0.75)};
+  f.frame_names = {"wide", "side"};
+  for (const auto& m : f.masks) f.bboxes.push_back(cv::boundingRect(m));
+  CoarseOptions o;
+  o.canonical.smoothing = 0;
+  o.canonical.ratio_tolerance = 0;  // the widest frame alone is a candidate
+  const CoarseShape c = build_coarse_shape(f, o);
+  ASSERT_EQ(c.canonical.candidates, std::vector<int>{0}) << c.canonical.reason;
+  EXPECT_EQ(c.canonical_frame, 1) << c.canonical.reason;
+  EXPECT_EQ(c.canonical.frame, 1);
+  EXPECT_EQ(c.lifted.pairs.size(), 2u);
+  EXPECT_NE(c.canonical.reason.find("pairs no limbs"), std::string::npos) << c.canonical.reason;
+  double lo = 0;
+  cv::minMaxLoc(c.canonical_parts, &lo, nullptr, nullptr, nullptr, f.masks[1] > 0);
+  EXPECT_GE(lo, 1);  // the part masks are the lifted frame's
+  // Without the fallback the wide frame stays, with every bone in one plane.
+  o.canonical.paired_fallback = false;
+  const CoarseShape plain = build_coarse_shape(f, o);
+  EXPECT_EQ(plain.canonical_frame, 0);
+  EXPECT_TRUE(plain.lifted.pairs.empty());
+  // A frame the user chose is kept even without pairs.
+  o.canonical.paired_fallback = true;
+  o.canonical.frame = 0;
+  EXPECT_EQ(build_coarse_shape(f, o).canonical_frame, 0);
+}
+
 TEST(CoarseShape, ErrorsNameTheFrameAndCancelStops) {
   Footage footage = turning_footage();
   footage.masks[2] = cv::Mat::zeros(footage.working_size, CV_8UC1);
