@@ -193,3 +193,22 @@ def test_leg_bones_counts_each_legs_chain_up_to_its_branch():
     assert legs["a"][0] == 3 and legs["b"] == (0, None)
     # a truth without named legs gives nothing to count
     assert metrics.leg_bones(bones, G, [{"name": "body", "parent": -1}], true_joints) == {}
+
+
+def test_pck_t_per_keypoint_splits_the_transfers_by_keypoint(plate, tmp_path):
+    data, V, F = plate
+    write_bundle(tmp_path / "b", V, F, scenes.K)
+    per = evaluate(str(tmp_path / "b"), str(data))["PCK-T_per_keypoint"]
+    assert len(per) == 16 and all(v["PCK-T"] == 100.0 for v in per.values())
+    assert sum(v["pairs"] for v in per.values()) == len(OFFSETS) * (len(OFFSETS) - 1) * 16
+    # Constructed transfers: keypoint 3 right twice of three, keypoint 7 never, 5 not transferred.
+    t = [(0, 1, 3, None, None, True), (1, 0, 3, None, None, False), (0, 2, 3, None, None, True),
+         (0, 1, 7, None, None, False)]
+    assert metrics.pck_t_per_keypoint(t) == {"3": {"PCK-T": pytest.approx(200 / 3), "pairs": 3},
+                                             "7": {"PCK-T": 0.0, "pairs": 1}}
+    # The still bundle: every keypoint's share weighs into the whole PCK-T by its pairs.
+    write_bundle(tmp_path / "s", np.repeat(V[:1], len(V), 0), F, scenes.K)
+    out = evaluate(str(tmp_path / "s"), str(data))
+    per = out["PCK-T_per_keypoint"]
+    whole = sum(v["PCK-T"] * v["pairs"] for v in per.values()) / sum(v["pairs"] for v in per.values())
+    assert whole == pytest.approx(out["PCK-T"])

@@ -42,6 +42,10 @@ def main(argv=None):
         lines = [f"{out['data']}: {out['frames']} frames ({out['mode']})",
                  f"  PCK-T   {_fmt(out.get('PCK-T'))} % over {out['pairs_keypoints']} keypoint transfers",
                  f"  mIoU    {_fmt(out.get('mIoU'), 3)} (worst frame {_fmt(out.get('IoU_min'), 3)})"]
+        per = out.get("PCK-T_per_keypoint") or {}
+        if per:
+            worst = sorted(per.items(), key=lambda kv: (kv[1]["PCK-T"], int(kv[0])))[:5]
+            lines.insert(2, "  worst keypoints " + ", ".join(f"{k} {v['PCK-T']:.0f} %" for k, v in worst))
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")

@@ -14,7 +14,7 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     """Returns the result object `scripts/evaluate --json` prints.
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
-    "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/ has the truth, "Chamfer" and
+    "PCK-T_per_keypoint" (metrics.pck_t_per_keypoint), "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/ has the truth, "Chamfer" and
     "F@2%" (percent of the true bounding-box diagonal), "alignment_scale", and for a true
     skeleton "CD-J2J" (fraction of the body length), "joints", "joints_true", "bones",
     "bones_true", and where the true bones name the legs (leg_<name>_<k>) "leg_bones" (bones of
@@ -69,6 +69,7 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
                             None if zero else b.intrinsics, rasters.__getitem__, zero=zero)
         out["PCK-T"] = pck["PCK-T"]
         out["pairs_keypoints"] = pck["pairs_keypoints"]
+        out["PCK-T_per_keypoint"] = metrics.pck_t_per_keypoint(pck["transfers"])
     else:
         out["PCK-T"] = None
         out["pairs_keypoints"] = 0

@@ -89,6 +89,18 @@ def pck_t(annotations, mask_area, V=None, F=None, K=None, raster_of=None, zero=F
             "pairs_keypoints": len(correct), "transfers": transfers}
 
 
+def pck_t_per_keypoint(transfers):
+    """PCK-T of each keypoint index over its transfers (pck_t's "transfers"), to see which part
+    of the body a change costs: {index (str, as JSON keys are): {"PCK-T": percent, "pairs":
+    count}}, only the keypoints that were transferred, in index order."""
+    counts = {}
+    for _, _, k, _, _, ok in transfers:
+        c = counts.setdefault(int(k), [0, 0])
+        c[0] += bool(ok)
+        c[1] += 1
+    return {str(k): {"PCK-T": 100.0 * c[0] / c[1], "pairs": c[1]} for k, c in sorted(counts.items())}
+
+
 # ---------------------------------------------------------------------------------------------
 # Silhouettes
 
