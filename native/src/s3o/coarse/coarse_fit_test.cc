@@ -21,6 +21,15 @@ using testing::model_iou;
 using testing::quadruped_model;
 using testing::render_footage;
 
+// One thread, four shape rounds, no root-only rounds: the fit the held-quantity tests run.
+CoarseFitOptions held_fit_options() {
+  CoarseFitOptions options;
+  options.threads = 1;
+  options.rounds = 4;
+  options.root_rounds = 0;
+  return options;
+}
+
 // The truth: the quadruped seen from a slightly turned camera; the start: the camera
 // guess's pose, a shape 12 % too small and a focal length 15 % off.
 TEST(CoarseFit, RecoversAPerturbedPoseAndScale) {
@@ -74,10 +83,7 @@ TEST(CoarseFit, HoldsTheCanonicalSideView) {
   const Eigen::RowVector3d centre = start.vertices.colwise().mean();
   start.vertices = ((start.vertices.rowwise() - centre) * 0.9).rowwise() + centre;
   const double before = model_iou(start, footage, 2);
-  CoarseFitOptions options;
-  options.threads = 1;
-  options.rounds = 4;
-  options.root_rounds = 0;
+  CoarseFitOptions options = held_fit_options();
   ASSERT_TRUE(options.hold_canonical_view);
   const ArticulatedModel held = fit_coarse_model(start, footage, Flow{}, options);
   EXPECT_EQ(held.poses[2].rotations.row(0), start.poses[2].rotations.row(0));
@@ -212,10 +218,7 @@ TEST(CoarseFit, ShapeKeepsTheLiftsDepth) {
   const Footage footage = render_footage(truth);
   ArticulatedModel start = quadruped_model(5);
   start.canonical_frame = 2;
-  CoarseFitOptions options;
-  options.threads = 1;
-  options.rounds = 4;
-  options.root_rounds = 0;
+  CoarseFitOptions options = held_fit_options();
   ASSERT_TRUE(options.hold_shape_depth);
   const ArticulatedModel held = fit_coarse_model(start, footage, Flow{}, options);
   EXPECT_EQ(held.vertices.col(2), start.vertices.col(2));

@@ -154,21 +154,19 @@ TEST(RecoveryPropagation, PartsSeenAgainBesideAPost) {
 TEST(RecoveryOptions, BadSettingsAreNamed) {
   SegmentationOptions o;
   o.box_x1 = o.box_y1 = 10;
+  auto expect_named = [](const SegmentationOptions& bad, const std::string& setting) {
+    try {
+      bad.Check();
+      FAIL() << "no error for " << setting;
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(setting), std::string::npos) << e.what();
+    }
+  };
   o.lost_fraction = 1.5;
-  try {
-    o.Check();
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("lost fraction"), std::string::npos) << e.what();
-  }
+  expect_named(o, "lost fraction");
   o.lost_fraction = 0.7;
   o.emerge_reach = 0;
-  try {
-    o.Check();
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("beside an occluder"), std::string::npos) << e.what();
-  }
+  expect_named(o, "beside an occluder");
 }
 
 }  // namespace s3o

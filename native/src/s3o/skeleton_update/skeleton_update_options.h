@@ -90,12 +90,12 @@ struct SkeletonUpdateOptions {
   // skin weights for both of its bones are at least joint_weight_threshold.
   double joint_weight_threshold = 0.4;
   // Those vertices lie on the surface, and where two Gaussian bones meet they cover only
-  // part of the limb's girth (on the dog clip 1 to 32 vertices, on one side), so their mean
+  // part of the limb's girth (a few vertices, on one side), so their mean
   // sits on the skin, off the bone: it says how far along the child bone the two parts
   // meet, not where across it the joint is. With joints_along_edge the joint slides along
   // the child's edge to that level and keeps its place across it; false: the paper's mean.
-  // (Measured at --threads 1 on dog: PCK-T 74.2 with it, 68.2 with the paper's mean, which
-  // moved the neck's joint 0.13 of the body up to the skin.)
+  // (s3o reconstruct --threads 1 on dog, then scripts/evaluate: PCK-T 74.2 with it, 68.2
+  // at the commit before it, where the paper's mean moved the neck's joint up to the skin.)
   bool joints_along_edge = true;
 
   // Upsampling: every bone becomes upsample_sections bones of equal length.
