@@ -411,7 +411,11 @@ SkeletonEdit merge_groups(const ArticulatedModel& model, const std::vector<int>&
       e.origin = -1;
       e.weight_of = mem;
       // The tail at the end of the chain: from the topmost member, on to the member child
-      // whose head is nearest the current tail.
+      // whose head is nearest the current tail. Only a child that goes on from the tail
+      // end (its head nearer the tail than the head) continues the chain: a body merged
+      // with a tail that hangs from its hip end keeps its hip-to-shoulder extent, where
+      // following the tail would fold the bone back over the hips and leave the front legs
+      // and neck hanging off it (creature-s2: root from the hips to the tail's tip).
       int at = b;
       for (;;) {
         int next = -1;
@@ -419,7 +423,7 @@ SkeletonEdit merge_groups(const ArticulatedModel& model, const std::vector<int>&
         for (int i : mem)
           if (S.bones[i].parent == at) {
             const double d = (S.bones[i].head - S.bones[at].tail).norm();
-            if (d < best) {
+            if (d < best && d < (S.bones[i].head - S.bones[at].head).norm()) {
               best = d;
               next = i;
             }

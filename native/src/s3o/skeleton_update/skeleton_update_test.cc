@@ -163,6 +163,42 @@ TEST(SkeletonUpdateMotion, MergingBonesThatMovedApartKeepsTheHeavierMotion) {
   EXPECT_GT(posed_change(e.model, m), 1e-3);
 }
 
+// A body from the hips (origin) to the shoulders (2, 0, 0) with a tail hanging from its
+// hip end and a neck going on from its shoulder end.
+ArticulatedModel body_tail_neck(int T = 2) {
+  Skeleton s;
+  auto add = [&](const char* name, int parent, Eigen::Vector3d head, Eigen::Vector3d tail) {
+    Bone b;
+    b.name = name;
+    b.parent = parent;
+    b.head = head;
+    b.tail = tail;
+    b.radius = 0.2;
+    s.bones.push_back(b);
+  };
+  add("body", -1, {0, 0, 0}, {2, 0, 0});
+  add("tail", 0, {0, 0, 0}, {-1, 0, 0});
+  add("neck", 0, {2, 0, 0}, {3, 0, 0});
+  Eigen::MatrixXd V(0, 3);
+  Eigen::MatrixXi F(0, 3);
+  for (const Bone& b : s.bones) testing::append_tube(b.head, b.tail, 0.2, 12, 12, &V, &F);
+  return testing::model_on(s, V, F, T);
+}
+
+TEST(SkeletonUpdateMotion, ABodyMergedWithItsTailKeepsItsLength) {
+  const ArticulatedModel m = body_tail_neck();
+  // The tail hangs from the hip end: the merged body still spans hips to shoulders, so
+  // the neck still hangs from its end.
+  const Skeleton with_tail = merge_groups(m, {0, 0, 2}, {}).model.skeleton;
+  ASSERT_EQ(with_tail.size(), 2);
+  EXPECT_LT((with_tail.bones[0].head - Eigen::Vector3d(0, 0, 0)).norm(), 1e-12);
+  EXPECT_LT((with_tail.bones[0].tail - Eigen::Vector3d(2, 0, 0)).norm(), 1e-12);
+  // The neck goes on from the shoulder end: the merged bone reaches its tip.
+  const Skeleton with_neck = merge_groups(m, {0, 1, 0}, {}).model.skeleton;
+  ASSERT_EQ(with_neck.size(), 2);
+  EXPECT_LT((with_neck.bones[0].tail - Eigen::Vector3d(3, 0, 0)).norm(), 1e-12);
+}
+
 TEST(SkeletonUpdateMotion, RefitRecoversThePosedMeshWhenJointsMove) {
   ArticulatedModel m = swinging_chain(false);
   std::vector<EditedBone> bones = unchanged_bones(m);
