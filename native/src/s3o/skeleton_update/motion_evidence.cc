@@ -126,6 +126,30 @@ MotionEvidence measure_motion(const ArticulatedModel& model, const Footage& foot
   const std::vector<int> group = end_groups(model, dominant, options);
   auto device = std::make_shared<RayDevice>();
   Eigen::MatrixXd X0 = posed_vertices(model, 0), X1;
+  // Motion parts: each vertex's candidate bones and the flow each fails to explain.
+  std::vector<std::vector<int>> candidates;
+  std::vector<std::vector<double>> part_cost;
+  std::vector<int> part_frames;
+  if (options.motion_parts) {
+    std::vector<std::vector<int>> children(B);
+    for (int b = 1; b < B; ++b) children[model.skeleton.bones[b].parent].push_back(b);
+    candidates.resize(N);
+    part_cost.resize(N);
+    part_frames.assign(N, 0);
+    for (int n = 0; n < N; ++n) {
+      std::vector<int>& c = candidates[n];
+      const int d = dominant[n];
+      c.push_back(d);
+      for (int b = 0; b < B; ++b)
+        if (W(n, b) > 0 && b != d) c.push_back(b);
+      if (model.skeleton.bones[d].parent >= 0) c.push_back(model.skeleton.bones[d].parent);
+      c.insert(c.end(), children[d].begin(), children[d].end());
+      std::sort(c.begin() + 1, c.end());
+      c.erase(std::unique(c.begin() + 1, c.end()), c.end());
+      c.erase(std::remove(c.begin() + 1, c.end(), d), c.end());
+      part_cost[n].assign(c.size(), 0.0);
+    }
+  }
   for (int t = 0; t < P; ++t) {
     progress.report("skeleton_update", 0.5 * t / P, "measuring the bones' motion in the flow");
     X1 = posed_vertices(model, t + 1);
@@ -171,6 +195,30 @@ MotionEvidence measure_motion(const ArticulatedModel& model, const Footage& foot
     if (!residual.empty()) {
       std::nth_element(residual.begin(), residual.begin() + residual.size() / 2, residual.end());
       ev.noise[t] = residual[residual.size() / 2];
+    }
+
+    // Motion parts: the flow each candidate bone's own rigid step fails to explain, capped
+    // so that a vertex where the flow failed counts as a miss for every bone alike. The
+    // noise counts as a pixel at least: no flow is finer, and a model that already follows
+    // the flow closely must not cap away the misses that tell its bones apart.
+    if (options.motion_parts) {
+      std::vector<Eigen::Matrix4d> step(B);
+      for (int b = 0; b < B; ++b) step[b] = G1[b] * G0[b].inverse();
+      const double cap = options.part_cap_noise * std::max(1.0, ev.noise[t]);
+      for (int n = 0; n < N; ++n) {
+        if (!valid[n]) continue;
+        const Eigen::Vector4d x = X0.row(n).transpose().homogeneous();
+        bool all = true;
+        std::vector<double> cost(candidates[n].size());
+        for (size_t k = 0; k < candidates[n].size() && all; ++k) {
+          Eigen::Vector2d r;
+          all = project(cam, (step[candidates[n][k]] * x).head<3>(), &r);
+          cost[k] = std::min(cap, (FS.row(n).transpose() - (r - uv0.row(n).transpose())).norm());
+        }
+        if (!all) continue;
+        for (size_t k = 0; k < cost.size(); ++k) part_cost[n][k] += cost[k];
+        ++part_frames[n];
+      }
     }
 
     // The end groups of each part: model positions now (p) and next (p'), tracked (q).
@@ -225,6 +273,16 @@ MotionEvidence measure_motion(const ArticulatedModel& model, const Footage& foot
       ev.length_valid(t, b) = 1;
     }
     X0.swap(X1);
+  }
+  if (options.motion_parts) {
+    ev.vertex_part.assign(N, -1);
+    for (int n = 0; n < N; ++n) {
+      if (part_frames[n] < options.min_evidence_frames) continue;
+      const std::vector<double>& c = part_cost[n];
+      const size_t best = std::min_element(c.begin(), c.end()) - c.begin();  // ties: dominant
+      const bool better = (c[0] - c[best]) >= options.part_margin * part_frames[n];
+      ev.vertex_part[n] = candidates[n][better ? best : 0];
+    }
   }
   return ev;
 }

@@ -68,6 +68,19 @@ struct MotionEvidence {
   Eigen::MatrixXi length_valid;      // 1 where the frame pair measured the length
   Eigen::VectorXd total_weight;      // B: sum of W[n, b] over all vertices
   std::vector<uint8_t> measured;     // B: 0 for a bone the evidence knows nothing of
+  // Motion parts (the parts bone shifting moves the Gaussians to, bone_shifting.h): the bone
+  // whose own rigid motion explains a vertex's optical flow best. For a vertex visible with
+  // reliable flow in frame pair t, each candidate bone b (the bones of its skin weights, and
+  // its dominant bone's parent and children) predicts the flow
+  //     p_b = proj(G_b(t + 1) G_b(t)^-1 X_n(t)) - proj(X_n(t)),
+  // and costs min(|F^S_n - p_b|, part_cap_noise * max(1, noise_t)) pixels. The vertex goes to the
+  // cheapest candidate when that explains its flow better than its dominant bone by
+  // part_margin pixels per frame on average, over min_evidence_frames frame pairs or more,
+  // and stays with its dominant bone otherwise. Skin weights from Gaussians sized by the
+  // coarse skeleton leave the top of a limb (a thigh inside the body's outline) to the body's
+  // large Gaussian, although it swings with the leg; its motion hands it back to the leg.
+  // N entries; -1 where the flow does not decide (no frames, or options.motion_parts off).
+  std::vector<int> vertex_part;
 
   int num_pairs() const { return static_cast<int>(flow_x.rows()); }
   int num_bones() const { return static_cast<int>(total_weight.size()); }

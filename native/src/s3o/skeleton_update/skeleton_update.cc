@@ -90,7 +90,8 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
 
   // The evidence of the model as the E-step left it (the flow was fitted against it).
   MotionEvidence evidence;
-  const bool measure = (options.merge || options.split) && T >= 2;
+  const bool measure =
+      (options.merge || options.split || (options.shift && options.motion_parts)) && T >= 2;
   if (measure) {
     evidence = measure_motion(model, footage, flow, options, progress.sub(0, 0.5));
     result.agreement = edge_agreement(model, evidence, options);
@@ -106,7 +107,7 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
   };
 
   progress.report("skeleton_update", 0.5, "shifting, growing and refining the skeleton");
-  if (options.shift) take(shift_bones(current, options));
+  if (options.shift) take(shift_bones(current, options, evidence.vertex_part));
   if (options.grow) take(grow_skeleton(current, &result.history, options));
   if (measure && options.merge) take(merge_bones(current, remap_evidence(evidence, origin), options));
   // Bones merged just now have no evidence of their own, so they are not split again.

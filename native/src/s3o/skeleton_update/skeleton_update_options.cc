@@ -11,6 +11,8 @@ bool finite(double x) { return std::isfinite(x); }
 }  // namespace
 
 void SkeletonUpdateOptions::Check() const {
+  require(finite(part_margin) && part_margin >= 0, "skeleton part_margin must be 0 or more pixels");
+  require(finite(part_cap_noise) && part_cap_noise > 0, "skeleton part_cap_noise must be positive");
   require(finite(growth_factor) && growth_factor > 1, "skeleton growth_factor must be above 1");
   require(growth_sections >= 1 && growth_sections <= 16,
           "skeleton growth_sections must be between 1 and 16");

@@ -23,6 +23,18 @@ struct SkeletonUpdateOptions {
   bool joints = true;
   bool upsample = false;
 
+  // Bone shifting moves each Gaussian to the part it dominates; with motion_parts the part
+  // is the vertices whose optical flow the bone's own rigid motion explains best, when it
+  // does so better than their dominant bone by part_margin pixels per frame
+  // (motion_evidence.h, vertex_part); each frame's miss is capped at part_cap_noise times
+  // its noise. false: the paper's part, the vertices the bone dominates. (s3o reconstruct
+  // --threads 1, then scripts/evaluate, PCK-T with / without: dog 76.2 / 74.2, creature-s2
+  // 80.1 / 78.2, creature-s1 85.0 / 84.1, horse-gallop 70.7 / 73.2. Fitting the Gaussian's
+  // shape to the part as well measured worse: 74.3, 78.8, 82.1.)
+  bool motion_parts = true;
+  double part_margin = 0.5;
+  double part_cap_noise = 3.0;
+
   // Skeleton growth: an end part (the vertices a leaf bone dominates) whose extent along
   // its edge exceeds growth_factor times its initial extent is split into
   // growth_sections sections (k) along the edge.

@@ -88,6 +88,12 @@ TEST(SkeletonUpdateOptions, CheckNamesTheSetting) {
   o = {};
   o.growth_factor = 1;
   EXPECT_THROW(o.Check(), InputError);
+  o = {};
+  o.part_margin = -1;
+  EXPECT_THROW(o.Check(), InputError);
+  o = {};
+  o.part_cap_noise = 0;
+  EXPECT_THROW(o.Check(), InputError);
   const SkeletonUpdateOptions u = SkeletonUpdateOptions{}.upsample_stage();
   EXPECT_TRUE(u.upsample && !u.merge && !u.shift);
 }
@@ -667,6 +673,99 @@ TEST(SkeletonUpdateShift, GaussianCentresMoveToTheirParts) {
     EXPECT_NEAR(e.model.gaussians.centers(b, 1), 0.5, 1e-9);
     EXPECT_NEAR(e.model.gaussians.centers(b, 0), b + 0.5, 0.1);
   }
+}
+
+// A body along x (radius 0.4) with a leg hanging from its middle (radius 0.15), the leg
+// swinging about its hip while the body moves right. The model's Gaussians, sized from the
+// skeleton (the body's bone wider than its tube, as a coarse radius can be), leave the top
+// of the leg (below the body's outline) to the body; the footage
+// is that of the truth, where the whole leg tube swings with the leg.
+struct HipScene {
+  ArticulatedModel model;
+  Footage footage;
+  Flow flow;
+  std::vector<int> thigh;  // leg-tube vertices below the body that the body dominates
+  std::vector<int> trunk;  // body-tube vertices far from the leg
+};
+HipScene hip_scene() {
+  Skeleton s;
+  Bone body;
+  body.name = "body";
+  body.head = {0, 0, 0};
+  body.tail = {2, 0, 0};
+  body.radius = 0.7;
+  Bone leg;
+  leg.name = "leg";
+  leg.parent = 0;
+  leg.head = {1, 0, 0};
+  leg.tail = {1, -1.5, 0};
+  leg.radius = 0.15;
+  s.bones = {body, leg};
+  Eigen::MatrixXd V(0, 3);
+  Eigen::MatrixXi F(0, 3);
+  testing::append_tube(body.head, body.tail, 0.4, 24, 16, &V, &F);
+  const int body_vertices = static_cast<int>(V.rows());
+  testing::append_tube(leg.head, leg.tail, 0.15, 18, 12, &V, &F);
+  HipScene h;
+  h.model = testing::model_on(s, V, F, 8);
+  for (int t = 0; t < 8; ++t) {
+    h.model.poses[t].translation.x() += 0.03 * t;
+    h.model.poses[t].rotations.row(1) << 0, 0, 0.12 * t;
+  }
+  ArticulatedModel truth = h.model;
+  truth.weights.setZero();
+  for (int n = 0; n < truth.num_vertices(); ++n) truth.weights(n, n < body_vertices ? 0 : 1) = 1;
+  footage_of(truth, &h.footage, &h.flow);
+  const std::vector<int> dominant = dominant_bones(h.model.weights);
+  for (int n = 0; n < h.model.num_vertices(); ++n) {
+    const double x = h.model.vertices(n, 0), y = h.model.vertices(n, 1);
+    if (n >= body_vertices && y < -0.45 && dominant[n] == 0) h.thigh.push_back(n);
+    if (n < body_vertices && std::abs(x - 1) > 0.6) h.trunk.push_back(n);
+  }
+  return h;
+}
+
+TEST(SkeletonUpdateShift, ALegsTopThatSwingsWithItIsItsPart) {
+  const HipScene h = hip_scene();
+  ASSERT_GE(h.thigh.size(), 20u) << "the Gaussians must leave the top of the leg to the body";
+  SkeletonUpdateOptions o = quiet();
+  const MotionEvidence ev = measure_motion(h.model, h.footage, h.flow, o);
+  ASSERT_EQ(static_cast<int>(ev.vertex_part.size()), h.model.num_vertices());
+  // Every decided vertex of the thigh follows the leg; the trunk stays with the body.
+  int thigh_leg = 0, thigh_decided = 0, trunk_body = 0, trunk_decided = 0;
+  for (int n : h.thigh)
+    if (ev.vertex_part[n] >= 0) ++thigh_decided, thigh_leg += ev.vertex_part[n] == 1;
+  for (int n : h.trunk)
+    if (ev.vertex_part[n] >= 0) ++trunk_decided, trunk_body += ev.vertex_part[n] == 0;
+  EXPECT_GE(thigh_decided, static_cast<int>(h.thigh.size()) / 3);  // the side facing the camera
+  EXPECT_GE(thigh_leg, 0.9 * thigh_decided) << thigh_leg << " of " << thigh_decided;
+  EXPECT_GE(trunk_decided, static_cast<int>(h.trunk.size()) / 3);
+  EXPECT_EQ(trunk_body, trunk_decided);
+
+  // Shifting moves each Gaussian to the centroid of its motion part: the thigh's vertices
+  // count for the leg and no longer for the body.
+  const SkeletonEdit by_motion = shift_bones(h.model, o, ev.vertex_part);
+  const SkeletonEdit by_weight = shift_bones(h.model, o);
+  expect_valid(by_motion.model);
+  const std::vector<int> dominant = dominant_bones(h.model.weights);
+  for (int b = 0; b < 2; ++b) {
+    Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+    int count = 0;
+    for (int n = 0; n < h.model.num_vertices(); ++n)
+      if ((ev.vertex_part[n] >= 0 ? ev.vertex_part[n] : dominant[n]) == b) {
+        c += h.model.vertices.row(n);
+        ++count;
+      }
+    ASSERT_GT(count, 0);
+    EXPECT_LT((by_motion.model.gaussians.centers.row(b) - c / count).norm(), 1e-9) << "bone " << b;
+  }
+  EXPECT_GT(by_motion.model.gaussians.centers(1, 1), by_weight.model.gaussians.centers(1, 1) + 0.02);
+  EXPECT_GT(by_motion.model.gaussians.centers(0, 1), by_weight.model.gaussians.centers(0, 1) + 0.005);
+
+  // Off, the evidence decides nothing and shifting is the paper's.
+  o.motion_parts = false;
+  EXPECT_TRUE(measure_motion(h.model, h.footage, h.flow, o).vertex_part.empty());
+  EXPECT_THROW(shift_bones(h.model, o, std::vector<int>(3, 0)), InputError);
 }
 
 // --- degenerate inputs ------------------------------------------------------------------------
