@@ -2,7 +2,7 @@
 // Algorithm 1), which the fine phase alternates with its E-step until the skeleton stops
 // changing. With the E-step's model, the footage and its optical flow it runs, as the
 // options say (skeleton_update_options.h):
-//   1. bone shifting (bone_shifting.h),
+//   1. bone shifting (bone_shifting.h), to the motion parts of motion_evidence.h,
 //   2. skeleton growth (skeleton_growth.h),
 //   3. physically constrained refinement: merging bones that move as one, new joints where
 //      a bone's length varies (refinement.h, from the evidence of motion_evidence.h,
