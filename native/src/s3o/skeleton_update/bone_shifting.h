@@ -14,9 +14,10 @@ namespace s3o {
 // The model with its Gaussian centres shifted; a bone that dominates no vertex keeps its
 // centre. motion_part (N entries, or empty): where it is not -1, the bone whose motion the
 // vertex follows (MotionEvidence::vertex_part), which then takes the vertex into its part in
-// place of the bone that dominates it. With options.recompute_weights the skin weights are recomputed from the moved
-// Gaussians (the shift acts through them); the skeleton and the poses are unchanged, so the
-// posed mesh changes only as the weights do. origin: every bone continues itself.
+// place of the bone that dominates it. With options.recompute_weights the skin weights are
+// recomputed from the moved Gaussians (the shift acts through them); the skeleton and the
+// poses are unchanged, so the posed mesh changes only as the weights do. origin: every bone
+// continues itself. Throws InputError when motion_part does not match the model.
 SkeletonEdit shift_bones(const ArticulatedModel& model, const SkeletonUpdateOptions& options,
                          const std::vector<int>& motion_part = {});
 

@@ -73,13 +73,14 @@ struct MotionEvidence {
   // reliable flow in frame pair t, each candidate bone b (the bones of its skin weights, and
   // its dominant bone's parent and children) predicts the flow
   //     p_b = proj(G_b(t + 1) G_b(t)^-1 X_n(t)) - proj(X_n(t)),
-  // and costs min(|F^S_n - p_b|, part_cap_noise * max(1, noise_t)) pixels. The vertex goes to the
-  // cheapest candidate when that explains its flow better than its dominant bone by
+  // and costs min(|F^S_n - p_b|, part_cap_noise * max(1, noise_t)) pixels. The vertex goes
+  // to the cheapest candidate when that explains its flow better than its dominant bone by
   // part_margin pixels per frame on average, over min_evidence_frames frame pairs or more,
   // and stays with its dominant bone otherwise. Skin weights from Gaussians sized by the
   // coarse skeleton leave the top of a limb (a thigh inside the body's outline) to the body's
   // large Gaussian, although it swings with the leg; its motion hands it back to the leg.
-  // N entries; -1 where the flow does not decide (no frames, or options.motion_parts off).
+  // N entries, -1 where the flow does not decide (too few frames); empty when
+  // options.motion_parts is off, and after remap_evidence() (its bones are the measured ones).
   std::vector<int> vertex_part;
 
   int num_pairs() const { return static_cast<int>(flow_x.rows()); }

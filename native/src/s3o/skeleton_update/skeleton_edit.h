@@ -84,9 +84,9 @@ SkeletonEdit split_bones(const ArticulatedModel& model, const std::vector<BoneSp
 // b's group (b itself when b is not merged); every group must be connected through
 // parent-child links. The merged bone takes the group's place in the tree, the name and
 // motion of its member with the most skin weight, the head of the topmost member and the
-// tail at the end of the chain of members that go on from their parent's tail end, the sum of the members' skin weights, and the
-// Gaussian matching the members' Gaussians' mixture (weighted by their total skin weight)
-// in mean and covariance. Throws InputError for a group that is not connected.
+// tail at the end of the chain of members that go on from their parent's tail end, the sum
+// of the members' skin weights, and the Gaussian matching the members' Gaussians' mixture
+// (weighted by their total skin weight) in mean and covariance. Throws InputError for a group that is not connected.
 SkeletonEdit merge_groups(const ArticulatedModel& model, const std::vector<int>& group,
                           const SkeletonUpdateOptions& options);
 
