@@ -24,16 +24,14 @@ SkeletonEdit shift_bones(const ArticulatedModel& model, const SkeletonUpdateOpti
   edit.model = model;
   edit.origin.resize(B);
   std::iota(edit.origin.begin(), edit.origin.end(), 0);
-  std::vector<std::vector<int>> part = dominated_vertices(model.weights);
+  // The part of each bone: the vertices it dominates, or those its motion part names.
+  const std::vector<int> dominant = dominant_bones(model.weights);
+  std::vector<std::vector<int>> part(B);
   int handed = 0;  // vertices a motion part takes from their dominant bone
-  if (!motion_part.empty()) {
-    const std::vector<int> dominant = dominant_bones(model.weights);
-    for (auto& p : part) p.clear();
-    for (int n = 0; n < model.num_vertices(); ++n) {
-      const int b = motion_part[n] >= 0 ? motion_part[n] : dominant[n];
-      handed += b != dominant[n];
-      part[b].push_back(n);
-    }
+  for (int n = 0; n < model.num_vertices(); ++n) {
+    const int b = !motion_part.empty() && motion_part[n] >= 0 ? motion_part[n] : dominant[n];
+    handed += b != dominant[n];
+    part[b].push_back(n);
   }
   int moved = 0;
   double largest = 0;

@@ -173,22 +173,10 @@ TEST(SkeletonUpdateMotion, MergingBonesThatMovedApartKeepsTheHeavierMotion) {
 // hip end and a neck going on from its shoulder end.
 ArticulatedModel body_tail_neck(int T = 2) {
   Skeleton s;
-  auto add = [&](const char* name, int parent, Eigen::Vector3d head, Eigen::Vector3d tail) {
-    Bone b;
-    b.name = name;
-    b.parent = parent;
-    b.head = head;
-    b.tail = tail;
-    b.radius = 0.2;
-    s.bones.push_back(b);
-  };
-  add("body", -1, {0, 0, 0}, {2, 0, 0});
-  add("tail", 0, {0, 0, 0}, {-1, 0, 0});
-  add("neck", 0, {2, 0, 0}, {3, 0, 0});
-  Eigen::MatrixXd V(0, 3);
-  Eigen::MatrixXi F(0, 3);
-  for (const Bone& b : s.bones) testing::append_tube(b.head, b.tail, 0.2, 12, 12, &V, &F);
-  return testing::model_on(s, V, F, T);
+  testing::add_bone(&s, "body", -1, {0, 0, 0}, {2, 0, 0}, 0.2);
+  testing::add_bone(&s, "tail", 0, {0, 0, 0}, {-1, 0, 0}, 0.2);
+  testing::add_bone(&s, "neck", 0, {2, 0, 0}, {3, 0, 0}, 0.2);
+  return testing::tube_model(s, 0.2, 12, 12, T);
 }
 
 TEST(SkeletonUpdateMotion, ABodyMergedWithItsTailKeepsItsLength) {
@@ -357,24 +345,12 @@ TEST(SkeletonUpdateMerge, LowerThresholdNeverGivesMoreBones) {
 // A body with two mirrored legs of two bones each: root, legL, legR, footL, footR.
 ArticulatedModel two_legged() {
   Skeleton s;
-  auto add = [&](const std::string& name, int parent, Eigen::Vector3d head, Eigen::Vector3d tail) {
-    Bone b;
-    b.name = name;
-    b.parent = parent;
-    b.head = head;
-    b.tail = tail;
-    b.radius = 0.1;
-    s.bones.push_back(b);
-  };
-  add("root", -1, {0, 0, 0}, {1, 0, 0});
-  add("legL", 0, {1, 0, 0.2}, {1, -1, 0.2});
-  add("legR", 0, {1, 0, -0.2}, {1, -1, -0.2});
-  add("footL", 1, {1, -1, 0.2}, {1, -2, 0.2});
-  add("footR", 2, {1, -1, -0.2}, {1, -2, -0.2});
-  Eigen::MatrixXd V(0, 3);
-  Eigen::MatrixXi F(0, 3);
-  for (const Bone& b : s.bones) testing::append_tube(b.head, b.tail, 0.1, 6, 8, &V, &F);
-  ArticulatedModel m = testing::model_on(s, V, F, 2);
+  testing::add_bone(&s, "root", -1, {0, 0, 0}, {1, 0, 0}, 0.1);
+  testing::add_bone(&s, "legL", 0, {1, 0, 0.2}, {1, -1, 0.2}, 0.1);
+  testing::add_bone(&s, "legR", 0, {1, 0, -0.2}, {1, -1, -0.2}, 0.1);
+  testing::add_bone(&s, "footL", 1, {1, -1, 0.2}, {1, -2, 0.2}, 0.1);
+  testing::add_bone(&s, "footR", 2, {1, -1, -0.2}, {1, -2, -0.2}, 0.1);
+  ArticulatedModel m = testing::tube_model(s, 0.1, 6, 8, 2);
   m.symmetric_bones = {{1, 2}, {3, 4}};
   return m;
 }
@@ -689,23 +665,13 @@ struct HipScene {
 };
 HipScene hip_scene() {
   Skeleton s;
-  Bone body;
-  body.name = "body";
-  body.head = {0, 0, 0};
-  body.tail = {2, 0, 0};
-  body.radius = 0.7;
-  Bone leg;
-  leg.name = "leg";
-  leg.parent = 0;
-  leg.head = {1, 0, 0};
-  leg.tail = {1, -1.5, 0};
-  leg.radius = 0.15;
-  s.bones = {body, leg};
+  testing::add_bone(&s, "body", -1, {0, 0, 0}, {2, 0, 0}, 0.7);
+  testing::add_bone(&s, "leg", 0, {1, 0, 0}, {1, -1.5, 0}, 0.15);
   Eigen::MatrixXd V(0, 3);
   Eigen::MatrixXi F(0, 3);
-  testing::append_tube(body.head, body.tail, 0.4, 24, 16, &V, &F);
+  testing::append_tube(s.bones[0].head, s.bones[0].tail, 0.4, 24, 16, &V, &F);
   const int body_vertices = static_cast<int>(V.rows());
-  testing::append_tube(leg.head, leg.tail, 0.15, 18, 12, &V, &F);
+  testing::append_tube(s.bones[1].head, s.bones[1].tail, 0.15, 18, 12, &V, &F);
   HipScene h;
   h.model = testing::model_on(s, V, F, 8);
   for (int t = 0; t < 8; ++t) {
@@ -919,15 +885,9 @@ TEST(SkeletonUpdatePictures, ALegOffTheBodyIsLinkedToIt) {
   // A leg hanging 0.5 below the middle of the body (in the picture's plane): a line joins
   // its joint to the body.
   Skeleton sk;
-  Bone body, leg;
-  body.name = "body", body.head = {0, 0, 0}, body.tail = {1, 0, 0}, body.radius = 0.1;
-  leg.name = "leg", leg.parent = 0, leg.head = {0.5, 0.5, 0}, leg.tail = {0.5, 1.5, 0};
-  leg.radius = 0.1;
-  sk.bones = {body, leg};
-  Eigen::MatrixXd V(0, 3);
-  Eigen::MatrixXi F(0, 3);
-  for (const Bone& b : sk.bones) testing::append_tube(b.head, b.tail, 0.1, 6, 8, &V, &F);
-  const ArticulatedModel m = testing::model_on(sk, V, F, 1);
+  testing::add_bone(&sk, "body", -1, {0, 0, 0}, {1, 0, 0}, 0.1);
+  testing::add_bone(&sk, "leg", 0, {0.5, 0.5, 0}, {0.5, 1.5, 0}, 0.1);
+  const ArticulatedModel m = testing::tube_model(sk, 0.1, 6, 8, 1);
   const cv::Mat picture = draw_skeleton(cv::Mat(), m, 0);
   const std::vector<Eigen::Matrix4d> G = bone_transforms(m.skeleton, m.poses[0]);
   auto at = [&](const Eigen::Vector3d& x) {

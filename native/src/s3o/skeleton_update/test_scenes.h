@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -75,6 +76,27 @@ inline ArticulatedModel model_on(const Skeleton& skeleton, const Eigen::MatrixXd
   return m;
 }
 
+// Appends a bone to a test skeleton.
+inline void add_bone(Skeleton* s, const std::string& name, int parent, const Eigen::Vector3d& head,
+                     const Eigen::Vector3d& tail, double radius) {
+  Bone b;
+  b.name = name;
+  b.parent = parent;
+  b.head = head;
+  b.tail = tail;
+  b.radius = radius;
+  s->bones.push_back(b);
+}
+
+// A model on `skeleton` (T rest poses, model_on) with a tube of radius r around every bone.
+inline ArticulatedModel tube_model(const Skeleton& skeleton, double r, int rings, int segments,
+                                   int T) {
+  Eigen::MatrixXd V(0, 3);
+  Eigen::MatrixXi F(0, 3);
+  for (const Bone& b : skeleton.bones) append_tube(b.head, b.tail, r, rings, segments, &V, &F);
+  return model_on(skeleton, V, F, T);
+}
+
 // A straight chain of n unit bones along +x with one tube around all of it.
 inline ArticulatedModel chain_model(int n, int T, double radius = 0.2,
                                     const SkinningOptions& skinning = {}) {
@@ -86,11 +108,7 @@ inline ArticulatedModel chain_model(int n, int T, double radius = 0.2,
 
 // A model on a random tree of n bones with a tube around every bone and random poses.
 inline ArticulatedModel random_model(int n, int T, std::mt19937& rng) {
-  const Skeleton s = random_skeleton(n, rng);
-  Eigen::MatrixXd V(0, 3);
-  Eigen::MatrixXi F(0, 3);
-  for (const Bone& b : s.bones) append_tube(b.head, b.tail, 0.1, 6, 8, &V, &F);
-  ArticulatedModel m = model_on(s, V, F, T);
+  ArticulatedModel m = tube_model(random_skeleton(n, rng), 0.1, 6, 8, T);
   for (int t = 0; t < T; ++t) m.poses[t] = random_pose(n, rng, 0.8);
   return m;
 }
