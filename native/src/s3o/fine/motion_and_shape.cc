@@ -54,6 +54,15 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+bool same_joints(const Skeleton& a, const Skeleton& b) {
+  if (a.size() != b.size()) return false;
+  for (int i = 0; i < a.size(); ++i)
+    if (a.bones[i].parent != b.bones[i].parent || a.bones[i].head != b.bones[i].head ||
+        a.bones[i].tail != b.bones[i].tail)
+      return false;
+  return true;
+}
+
 }  // namespace
 
 ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Footage& footage, const Flow& flow,
@@ -149,12 +158,14 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
     if (options.skeleton_update) {
       ArticulatedModel model = coarse;
       store_fit_state(state, &model);
+      const Skeleton before = model.skeleton;
       if (options.skeleton_update(model, epoch)) {
         model.Check();
         const RowMatrixX3d reference = state.reference;
         state = make_fit_state(model, lambda);
         if (reference.rows() == state.num_vertices()) state.reference = reference, state.refresh(lambda);
-        ++report.skeleton_changes;
+        ++report.model_updates;
+        if (!same_joints(before, model.skeleton)) ++report.skeleton_changes;
       }
     }
   }

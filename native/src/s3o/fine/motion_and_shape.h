@@ -45,8 +45,9 @@ struct FineOptions {
   EnergyOptions energy = default_energy();
   int threads = 0;            // Ceres and OpenCV threads; 0 = all cores
   // The M-step (skeleton update), called after every epoch but the last with the model
-  // as it stands; returns whether it changed the skeleton (then the skin, the poses and
-  // the Gaussian bones in the model must agree with the new skeleton). Unset: none.
+  // as it stands; returns whether it changed the model in any way (then the skin, the
+  // poses and the Gaussian bones in the model must agree with its skeleton), and the next
+  // epoch starts from that model. Unset: none.
   std::function<bool(ArticulatedModel&, int epoch)> skeleton_update;
 
   static TrackingOptions default_tracking();
@@ -57,7 +58,9 @@ struct FineOptions {
 struct FineReport {
   double tracking_seconds = 0, joint_seconds = 0;
   int hypotheses_tried = 0, hypotheses_taken = 0;
-  int skeleton_changes = 0, resamplings = 0;
+  // M-steps whose model was taken, and those of them that changed the skeleton (a bone
+  // added, removed, re-parented or a joint moved).
+  int model_updates = 0, skeleton_changes = 0, resamplings = 0;
   double mean_iou = 0;  // over the usable frames, at the end
   // Of the joint solve: wall time of renders and correspondences, of building the
   // problems, of Ceres; residual blocks of the last motion and shape solves.

@@ -102,6 +102,38 @@ TEST(FineMotionAndShape, DegenerateFramesGiveNoNaNAndAValidBundle) {
   EXPECT_NO_THROW(validate_bundle(bundle));
 }
 
+// The M-step's model is the next epoch's start whenever the hook changed it, also when
+// only its Gaussians moved (bone shifting with no joint moved), and the report tells
+// such updates from those that changed the skeleton.
+TEST(FineMotionAndShape, TheMStepsModelIsTakenEvenWhenTheSkeletonStayed) {
+  const int T = 4;
+  const ArticulatedModel truth = walking_truth(T);
+  const Footage footage = render_footage(truth);
+  const Flow flow = testing::exact_flow(truth);
+  FineOptions options = quick_options();
+  options.epochs = 3;
+  options.resample_every = 0;
+  Eigen::MatrixXd centers;
+  Eigen::Vector3d tail;
+  const int leaf = truth.skeleton.size() - 1;
+  options.skeleton_update = [&](ArticulatedModel& m, int epoch) {
+    if (epoch == 0) {
+      m.gaussians.centers.col(1).array() += 0.01;
+      centers = m.gaussians.centers;
+    } else {
+      m.skeleton.bones[leaf].tail.y() -= 0.01;
+      tail = m.skeleton.bones[leaf].tail;
+    }
+    return true;
+  };
+  FineReport report;
+  const ArticulatedModel fitted = fit_motion_and_shape(truth, footage, flow, options, {}, &report);
+  EXPECT_EQ(fitted.gaussians.centers, centers);
+  EXPECT_EQ(fitted.skeleton.bones[leaf].tail, tail);
+  EXPECT_EQ(report.model_updates, 2);
+  EXPECT_EQ(report.skeleton_changes, 1);
+}
+
 TEST(FineMotionAndShape, CancelStopsTheSolve) {
   const ArticulatedModel truth = walking_truth(4);
   const Footage footage = render_footage(truth);

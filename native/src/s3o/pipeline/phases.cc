@@ -241,6 +241,7 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                {"hypotheses_tried", report.hypotheses_tried},
                {"hypotheses_taken", report.hypotheses_taken},
                {"skeleton_updates", updates},
+               {"model_updates", report.model_updates},
                {"skeleton_changes", report.skeleton_changes},
                {"resamplings", report.resamplings},
                {"seconds", seconds_since(t0)}};

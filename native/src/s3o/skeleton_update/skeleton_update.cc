@@ -51,6 +51,7 @@ nlohmann::json SkeletonUpdateResult::summary() const {
     lengths.push_back({{"bone", name(static_cast<int>(b))}, {"variation", length[b].variation},
                        {"range", length[b].range}, {"frames", length[b].frames}});
   return {{"changed", changed},
+          {"model_changed", model_changed},
           {"structure_changed", structure_changed},
           {"max_joint_shift", max_joint_shift},
           {"bones_before", bones_before},
@@ -146,6 +147,17 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
     result.max_joint_shift = extent > 0 ? shift / extent : 0;
   }
   result.changed = result.structure_changed || result.max_joint_shift > options.joint_tolerance;
+  // Rounding is no change: a model already settled must read as unchanged.
+  const double extent = skeleton_extent(model.skeleton), tiny = 1e-9;
+  auto moved = [&](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double scale) {
+    return a.rows() != b.rows() || a.cols() != b.cols() ||
+           (a.size() > 0 && (a - b).cwiseAbs().maxCoeff() > tiny * scale);
+  };
+  result.model_changed =
+      result.structure_changed || result.max_joint_shift > tiny ||
+      moved(model.gaussians.centers, current.gaussians.centers, extent) ||
+      moved(model.gaussians.scales, current.gaussians.scales, model.gaussians.scales.maxCoeff()) ||
+      moved(model.weights, current.weights, 1) || result.pose_change.max > tiny;
   result.bones_after = current.skeleton.size();
 
   if (options.debug_pictures && T > 0) {
@@ -183,7 +195,7 @@ std::function<bool(ArticulatedModel&, int)> skeleton_update_hook(
     SkeletonUpdateResult r = skeleton_update(model, footage, flow, *history, o, progress);
     *history = r.history;
     model = std::move(r.model);
-    const bool changed = r.changed;
+    const bool changed = r.model_changed;
     if (last) {
       r.model = ArticulatedModel{};
       *last = std::move(r);

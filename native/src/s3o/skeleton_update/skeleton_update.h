@@ -47,6 +47,10 @@ struct SkeletonUpdateResult {
   // a joint moved by more than joint_tolerance of the skeleton's extent. The paper stops
   // alternating when it does not.
   bool changed = false;
+  // Whether the model differs at all from the one the call started with: also when only
+  // the Gaussians moved, the weights were recomputed or the motion was re-fitted. The fine
+  // phase takes the model whenever it does, whether or not the skeleton changed.
+  bool model_changed = false;
   bool structure_changed = false;
   double max_joint_shift = 0;  // largest head or tail move / extent (0 when the structure changed)
   int bones_before = 0, bones_after = 0;
@@ -81,7 +85,7 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
                                      const Progress& progress = {});
 
 // The M-step as the fine phase's hook (fine/motion_and_shape.h: called after an epoch
-// with the model; returns whether the skeleton changed), with Algorithm 1's schedule:
+// with the model; returns result.model_changed), with Algorithm 1's schedule:
 // epochs before `upsample_epoch` (e1) run options.adapt_stage(), epoch e1
 // options.upsample_stage(), later ones options.refine_stage(); upsample_epoch < 0 runs
 // `options` as given at every epoch. The hook keeps the growth history between its calls

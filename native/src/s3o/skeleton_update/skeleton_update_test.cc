@@ -832,6 +832,29 @@ TEST(SkeletonUpdateDriver, OneMStepMergesRefitsReportsAndDraws) {
   EXPECT_FALSE(again.structure_changed);
 }
 
+// Shifting alone moves no joint, so the skeleton has not changed, but the model has: its
+// Gaussians, its weights and its re-fitted motion. The hook must say so, or the fine
+// phase would drop them.
+TEST(SkeletonUpdateDriver, AShiftAloneChangesTheModelButNotTheSkeleton) {
+  const HipScene h = hip_scene();
+  SkeletonUpdateOptions o = quiet();
+  o.grow = o.merge = o.split = o.joints = false;
+  const SkeletonUpdateResult r = skeleton_update(h.model, h.footage, h.flow, o);
+  EXPECT_FALSE(r.changed);
+  EXPECT_FALSE(r.structure_changed);
+  EXPECT_EQ(r.max_joint_shift, 0);
+  EXPECT_TRUE(r.model_changed);
+  EXPECT_GT((r.model.gaussians.centers - h.model.gaussians.centers).norm(), 0.01);
+  EXPECT_EQ(r.summary()["model_changed"], true);
+  ArticulatedModel m = h.model;
+  EXPECT_TRUE(skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0));
+  EXPECT_EQ(m.gaussians.centers, r.model.gaussians.centers);
+  // With nothing to do, nothing changes.
+  o.shift = o.recompute_weights = o.refit_motion = false;
+  m = h.model;
+  EXPECT_FALSE(skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0));
+}
+
 TEST(SkeletonUpdateDriver, TheHookFollowsAlgorithmOnesSchedule) {
   ArticulatedModel m = swinging_chain(true);
   Footage footage;
