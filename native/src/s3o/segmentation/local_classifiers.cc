@@ -83,12 +83,15 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
 
       // Local colour models, learned on the previous frame where this window came from.
       ColourModel fg = global_foreground, bg = global_background;
+      bool local_fg = false;
       if (rs.area() > 0) {
         const cv::Mat img = previous(rs), m = previous_mask(rs);
         const cv::Mat fm = m.clone(), bm = m == 0;
         const int nf = cv::countNonZero(fm), nb = cv::countNonZero(bm);
-        if (nf >= o.min_samples)
+        if (nf >= o.min_samples) {
           fg = fit_colour_model(colour_samples(img, fm, 2000), o.components, seed + 2 * k);
+          local_fg = true;
+        }
         if (nb >= o.min_samples)
           bg = fit_colour_model(colour_samples(img, bm, 2000), o.components, seed + 2 * k + 1);
       }
@@ -127,7 +130,13 @@ LocalProbability local_probability(const cv::Mat& previous, const cv::Mat& previ
         float* cw = res.colour.ptr<float>(y);
         for (int x = 0; x < rt.width; ++x) {
           const cv::Vec3f c(p[x][0], p[x][1], p[x][2]);
-          const double lo = std::max(-8.0, std::min(8.0, fg.log_likelihood(c) - bg.log_likelihood(c)));
+          double lf = fg.log_likelihood(c);
+          if (local_fg && o.anchor > 0) {
+            // log((1 - a) p_window + a p_global), kept finite
+            const double lg = global_foreground.log_likelihood(c), top = std::max(lf, lg);
+            lf = top + std::log((1 - o.anchor) * std::exp(lf - top) + o.anchor * std::exp(lg - top));
+          }
+          const double lo = std::max(-8.0, std::min(8.0, lf - bg.log_likelihood(c)));
           const float pc = sigmoid(lo);
           const float fs = (!o.mix_shape || (ok && !ok[x])) ? 0.f : static_cast<float>(1 - std::exp(-d[x] * d[x] * inv_s2));
           const float pf = fs * (w[x] ? 1.f : 0.f) + (1 - fs) * pc;

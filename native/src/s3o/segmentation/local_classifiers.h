@@ -23,6 +23,12 @@ struct LocalClassifierOptions {
   // Mix shape and colour by the colour confidence (SnapCut's probability); off, the
   // probability is the colour's alone and the confidence is not computed (quicker).
   bool mix_shape = true;
+  // Each window's subject model is learned on the previous frame's mask, so a part the
+  // mask lost (a shaded leg) is learned as background there and stays lost, frame after
+  // frame. The subject's likelihood is mixed with this weight of the global subject model
+  // (`global_foreground`): a colour of the subject as a whole is not called background
+  // only because the last mask missed it. 0 = the window's model alone.
+  double anchor = 0;
 };
 
 struct LocalProbability {

@@ -86,6 +86,7 @@ cv::Mat step_local(const PropagationInput& in, const cv::Mat& warped, const cv::
   lo.sigma_min = o.sigma_min;
   lo.confidence_cutoff = o.confidence_cutoff;
   lo.mix_shape = o.method == "snapcut";
+  lo.anchor = o.window_anchor;
   const LocalProbability lp =
       local_probability(in.previous_image, in.previous_mask, image, warped, in.pull,
                         in.running.subject, in.running.background, lo, seed, in.valid);

@@ -325,6 +325,8 @@ void SegmentationOptions::Check() const {
   weight(min_piece, "smallest new piece");
   weight(max_area_change, "largest area change per frame (0 = no cap)");
   require(keyframe_weight >= 0 && keyframe_weight <= 1, "the keyframe weight must be in [0, 1]");
+  require(window_anchor >= 0 && window_anchor < 1,
+          "the window anchor (weight of the global subject colours in each window) must be in [0, 1)");
   require(band > 0 && band <= 2, "the uncertain band must be in (0, 2] of the subject's size");
   require(sigma_min > 0 && std::isfinite(sigma_min), "the smallest shape-prior width must be positive");
   require(confidence_cutoff >= 0 && confidence_cutoff < 1,
@@ -482,7 +484,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
                 o.motion_outlier,
                 o.shape_gain, o.smoothness, o.keyframe_weight, o.background_ring, o.reach,
                 o.min_piece, o.max_area_change, o.band, o.sigma_min, o.confidence_cutoff,
-                o.flow_consistency, o.motion_stray};
+                o.flow_consistency, o.motion_stray, o.window_anchor};
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
                   o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
   j["seed"] = o.seed;

@@ -75,6 +75,10 @@ struct SegmentationOptions {
   double shape_gain = 1.0;     // on the calibrated shape prior ("fusion")
   double smoothness = 2.0;     // graph-cut smoothness (GrabCut's gamma)
   double keyframe_weight = 0.5;  // of the marked frame's colour models against the last frame's
+  double window_anchor = 0.3;  // LocalClassifierOptions::anchor: weight of the recent global
+                               // subject colour model (the marked frame's mixed with the last
+                               // frame's) in every window's subject model, so a part the last
+                               // mask lost is not learned as background for good
   double background_ring = 0;  // background colour samples from a ring this wide (fraction
                                // of the subject's size) around it; 0 = the whole frame
   double reach = 0.3;          // pieces farther than this (fraction of the size) from the
