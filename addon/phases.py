@@ -16,7 +16,9 @@ TARGETS = ("preprocess", "coarse", "fine", "all")
 OPTIONAL_KWARGS = {
     "mesh_vertices": ("mesh_vertices", "vertices", "mesh_resolution"),
     "merge_threshold": ("merge_threshold", "t_o"),
+    "rest_prior": ("rest_prior",),
 }
+ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
 BASE_KWARGS = ("working_size", "fps", "flow", "threads")
 
 
@@ -49,14 +51,16 @@ def plan(target, offered):
 
 
 def accepted_kwargs(fn):
-    """Keyword names in a pybind11 signature line ('f(a: int, b: str = ...) -> dict'), or None."""
+    """Keyword names in a pybind11 signature line ('f(a: int, b: str = ...) -> dict'),
+    ANY_KWARGS when it ends in **kwargs (the native phases: they check the names themselves),
+    or None."""
     doc = getattr(fn, "__doc__", None) or ""
     name = getattr(fn, "__name__", "")
     m = re.search(re.escape(name) + r"\((.*?)\)\s*->", doc) if name else None
     if not m:
         return None
     if "**" in m.group(1):
-        return None
+        return ANY_KWARGS
     return set(re.findall(r"(?:^|,\s*)\*?(\w+)\s*:", m.group(1)))
 
 
@@ -70,7 +74,8 @@ def phase_kwargs(fn, phase, footage, masks, settings, cache_root, out):
         names = accepted_kwargs(fn) or set()
         for key, candidates in OPTIONAL_KWARGS.items():
             if key in settings:
-                chosen = next((c for c in candidates if c in names), None)
+                chosen = (candidates[0] if names == ANY_KWARGS
+                          else next((c for c in candidates if c in names), None))
                 if chosen:
                     kwargs[chosen] = settings[key]
     return kwargs
@@ -82,7 +87,7 @@ def settings_for(phase, settings):
     if phase != "preprocess":
         keys.append("mesh_vertices")
     if phase in ("fine", "reconstruct"):
-        keys.append("merge_threshold")
+        keys += ["merge_threshold", "rest_prior"]
     return {k: settings.get(k) for k in keys}
 
 

@@ -50,6 +50,10 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Skeleton Granularity (t_o)", default=0.95, min=0.5, max=0.999, precision=3,
         description="Bones whose motion agrees above this cosine similarity merge; lower gives "
                     "fewer bones (the paper shows 0.99, 0.95, 0.90)")
+    rest_prior: FloatProperty(
+        name="Rest Prior", default=0.0, min=0.0, max=100.0, precision=1,
+        description="Hold each bone near its rest pose where the footage does not show it move "
+                    "(steadier legs at some cost in fit; 0 is off, 4 is a moderate hold)")
     threads: IntProperty(name="Threads", default=0, min=0, max=256,
                          description="Worker threads for the native phases; 0 uses every core")
     bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
@@ -67,7 +71,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         """Keyword settings for the phases (see phases.py)."""
         return {"working_size": self.working_size, "fps": self.fps if self.fps > 0 else None,
                 "flow": self.flow, "threads": self.threads, "mesh_vertices": self.mesh_vertices,
-                "merge_threshold": round(self.merge_threshold, 4)}
+                "merge_threshold": round(self.merge_threshold, 4),
+                "rest_prior": round(self.rest_prior, 4)}
 
 
 def draw_native_status(layout, st):

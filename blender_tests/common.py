@@ -389,16 +389,21 @@ def preprocess(footage, masks, cache=None, working_size=480, fps=None, flow="dis
     _work("preprocess", progress, cancel)
     return {{"cache_entry": cache, "frames": len(os.listdir(masks)), "from_cache": False, "seconds": 0.0}}
 def _bundle_phase(name):
-    def fn(footage, masks, out, cache=None, working_size=480, fps=None, flow="dis", threads=0, mesh_vertices=2000, merge_threshold=0.95, progress=None, cancel=None):
+    # As the native module: settings as **kwargs, unknown names refused.
+    def fn(footage, masks, out, *, progress=None, cancel=None, **kwargs):
+        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior"}}
+        if unknown:
+            raise InputError(f"unknown setting {{sorted(unknown)}}")
         _check(footage, masks)
-        CALLS.append((name, dict(out=out, mesh_vertices=mesh_vertices, merge_threshold=merge_threshold)))
+        CALLS.append((name, dict(out=out, mesh_vertices=kwargs.get("mesh_vertices", 2000),
+                                 merge_threshold=kwargs.get("merge_threshold", 0.95),
+                                 rest_prior=kwargs.get("rest_prior", 0.0))))
         _work(name, progress, cancel)
         shutil.copytree(os.environ["S3O_FAKE_BUNDLE"], out, dirs_exist_ok=True)
         return {{"bundle": out, "seconds": 0.0}}
     fn.__name__ = name
-    fn.__doc__ = (name + "(footage: str, masks: str, out: str, cache: object = None, working_size: int = 480, "
-                  "fps: object = None, flow: str = 'dis', threads: int = 0, mesh_vertices: int = 2000, "
-                  "merge_threshold: float = 0.95, progress: object = None, cancel: object = None) -> dict")
+    fn.__doc__ = (name + "(footage: str, masks: Optional[str], out: str, *, progress: object = None, "
+                  "cancel: object = None, **kwargs) -> object")
     return fn
 coarse = _bundle_phase("coarse")
 fine = _bundle_phase("fine")

@@ -127,6 +127,7 @@ def body(c):
         ["--folder", folder],
         ["--no-such-option"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--glb", "x.obj"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--rest-prior", "-1"],
     ]
     # Two through Blender (the exit code must survive it), the rest in this process (same code,
     # without a Blender start each).

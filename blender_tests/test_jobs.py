@@ -43,6 +43,7 @@ def body(c):
     blend = os.path.join(tmp, "shot.blend")
     s = ctx.scene.s3o
     s.footage, s.masks, s.merge_threshold, s.mesh_vertices = fdir, mdir, 0.95, 1500
+    s.rest_prior = 4.0
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -61,8 +62,8 @@ def body(c):
     c.check(not job.alive, "the worker thread has ended")
     calls = {name: kw for name, kw in fake.CALLS}
     c.check(calls["coarse"]["mesh_vertices"] == 1500 and
-            abs(calls["fine"]["merge_threshold"] - 0.95) < 1e-6,
-            f"mesh resolution and t_o reach the phases: {calls}")
+            abs(calls["fine"]["merge_threshold"] - 0.95) < 1e-6 and calls["fine"]["rest_prior"] == 4.0,
+            f"mesh resolution, t_o and the rest prior reach the phases (taken as **kwargs): {calls}")
     c.check(calls["preprocess"]["cache"] == os.path.join(cache_root, "native"),
             "the native cache is inside the cache folder")
     c.check(calls["fine"]["out"] == bundle_dir and os.path.exists(
@@ -87,6 +88,13 @@ def body(c):
     job.run()
     c.check([n for n, _ in fake.CALLS] == ["fine"] and new_dir != bundle_dir,
             f"only the fine phase reran: {fake.CALLS}")
+
+    # 3b. So does a new rest prior.
+    bpy.context.scene.s3o.rest_prior = 0.0
+    fake.CALLS.clear()
+    job, _ = s3o.operators.make_job(bpy.context, "all")
+    job.run()
+    c.check([n for n, _ in fake.CALLS] == ["fine"], f"only the fine phase reran: {fake.CALLS}")
 
     # 4. Cancel stops the worker within a moment and records nothing.
     os.environ["S3O_FAKE_STEPS"], os.environ["S3O_FAKE_DELAY"] = "400", "0.02"

@@ -104,6 +104,9 @@ def parse(argv):
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("--mesh-vertices", type=int, default=2000)
     p.add_argument("--merge-threshold", type=float, default=0.95, help="skeleton granularity t_o")
+    p.add_argument("--rest-prior", type=float, default=0.0,
+                   help="hold each bone near its rest pose where the footage does not show it "
+                        "move (0 = off)")
     p.add_argument("--anchor", default="ROOT", choices=["ROOT", "CAMERA"],
                    help="what stays fixed in the Blender world")
     args = p.parse_args(argv)
@@ -147,13 +150,15 @@ def parse(argv):
         raise BatchError("--working-size must be at least 64 pixels.")
     if not 0.0 < args.merge_threshold < 1.0:
         raise BatchError("--merge-threshold must lie between 0 and 1.")
+    if not 0.0 <= args.rest_prior <= 100.0:
+        raise BatchError("--rest-prior must lie between 0 and 100.")
     return args
 
 
 def settings(args):
     return {"working_size": args.working_size, "fps": args.fps, "flow": args.flow,
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
-            "merge_threshold": args.merge_threshold}
+            "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior}
 
 
 # --- one clip ------------------------------------------------------------------------------------

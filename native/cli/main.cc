@@ -114,7 +114,7 @@ struct CommonArgs {
   bool quiet = false, json_output = false;
   // Phase settings.
   int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
-  double merge_threshold = 0.95;
+  double merge_threshold = 0.95, rest_prior = 0;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::SegmentationOptions segmentation_options() const {
@@ -155,6 +155,7 @@ struct CommonArgs {
     o.coarse.mesh.target_vertices = mesh_vertices;
     o.coarse.lift.symmetry = !no_symmetry;
     o.skeleton_update.merge_threshold = merge_threshold;
+    o.fine.energy.rest_prior = rest_prior;
     o.learn_skeleton = !no_skeleton_update;
     if (epochs >= 0) o.fine.epochs = epochs;
     o.out = out;
@@ -179,6 +180,10 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--merge-threshold", a.merge_threshold,
                   "skeleton granularity t_o: bones whose motion agrees above it merge "
                   "(0.99 fine, 0.95, 0.90 coarse)")
+      ->capture_default_str();
+  cmd->add_option("--rest-prior", a.rest_prior,
+                  "hold each bone near its canonical pose where the footage does not show it "
+                  "move (pixels per radian; 0 = off, 4 steadies the legs at some cost in fit)")
       ->capture_default_str();
   cmd->add_option("--epochs", a.epochs, "E-steps of the joint solve (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,

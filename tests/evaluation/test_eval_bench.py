@@ -59,6 +59,7 @@ sys.path.insert(0, {lib!r}); sys.path.insert(0, {tests!r})
 if sys.argv[1:] == ["--help"]:
     print("Subcommands:\\n  reconstruct   footage in, bundle out\\n  info   describe")
     sys.exit(0)
+print(" ".join(sys.argv[1:]))
 args = dict(zip(sys.argv[2::2], sys.argv[3::2]))
 import numpy as np, eval_scenes as scenes
 from s3o_eval.synthetic import write_bundle
@@ -91,6 +92,28 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
     r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", out])
     assert r.returncode == 2 and "nosuch" in r.stderr
+
+
+def test_the_rest_prior_section_runs_every_clip_with_the_prior(tmp_path):
+    offsets = [0, 4, 8, 12]
+    data = tmp_path / "plate"
+    scenes.plate_data(data, offsets)
+    fake = tmp_path / "s3o"
+    fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
+    fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
+    out = tmp_path / "BENCH.md"
+    r = run([PY, REPO / "scripts" / "bench", "--only", "rest-prior", "--clips", data, "--s3o", fake,
+             "--out", out, "--cache", tmp_path / "cache"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = out.read_text()
+    assert "<!-- bench:rest-prior -->" in text and "--rest-prior 4" in text
+    row = next(l for l in text.splitlines() if l.startswith("| plate |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    header = next(l for l in text.splitlines() if l.startswith("| clip |"))
+    col = dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
+    assert col["status"] == "ok" and col["PCK-T"] == "100.0" and col["mIoU"] == "1.000"
+    logs = list((tmp_path / "cache" / "runs").glob("rest-prior-*/reconstruct.log"))
+    assert len(logs) == 1 and "--rest-prior 4" in logs[0].read_text()
 
 
 def test_extra_arguments_reach_every_step(tmp_path):

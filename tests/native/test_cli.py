@@ -200,9 +200,16 @@ def test_reconstruct_on_dog_follows_the_subject(cli, davis, tmp_path):
 def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     frames, masks = clip
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--out", tmp_path / "b", "--json", "--epochs", 1)
+            "--out", tmp_path / "b", "--json", "--epochs", 1, "--rest-prior", 2)
     assert r.returncode == 0, r.stderr
     check_bundle(tmp_path / "b")
+    meta = json.loads((tmp_path / "b" / "reconstruction.json").read_text())
+    assert meta["settings"]["rest_prior"] == 2 and meta["settings"]["epochs"] == 1
+    # a negative prior is refused by name before any work, and nothing is written
+    r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+            "--out", tmp_path / "neg", "--rest-prior", -1)
+    expect_clear_error(r, "rest_prior")
+    assert not (tmp_path / "neg").exists()
     # Ctrl-C during the fine phase: exit 130, no bundle replaced or half-written
     import signal
     import time

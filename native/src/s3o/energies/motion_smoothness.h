@@ -65,6 +65,25 @@ struct RotationAccelerationCost {
   }
 };
 
+// The rest-pose prior: a bone's rotation from the canonical pose, r = weight * a. The
+// silhouette and the flow hardly see a limb turning towards the camera; this keeps it
+// where nothing in the footage moves it.
+struct RotationRestCost {
+  double weight = 1.0;
+  template <typename T>
+  bool operator()(const T* a, T* r) const {
+    for (int i = 0; i < 3; ++i) r[i] = T(weight) * a[i];
+    return true;
+  }
+};
+
+inline ResidualBlock make_rotation_rest_residual(double* a, double weight) {
+  ResidualBlock block;
+  block.cost.reset(new ceres::AutoDiffCostFunction<RotationRestCost, 3, 3>(new RotationRestCost{weight}));
+  block.parameters = {a};
+  return block;
+}
+
 enum class MotionBlock { kTranslation, kRotation };
 
 // The residual on the blocks of consecutive frames: first order when c is null, second

@@ -129,5 +129,20 @@ TEST(EnergiesMotionSmoothness, ConstantMotionIsFreeAndDerivativesMatch) {
   EXPECT_NEAR(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 0.02, 1e-9);
 }
 
+TEST(EnergiesMotionSmoothness, TheRestPriorIsTheRotationFromTheCanonicalPose) {
+  double a[3] = {0, 0, 0};
+  ResidualBlock rest = make_rotation_rest_residual(a, 4.0);
+  double r[3];
+  ASSERT_TRUE(rest.cost->Evaluate(rest.parameters.data(), r, nullptr));
+  for (double x : r) EXPECT_EQ(x, 0);
+  EXPECT_TRUE(testing::jacobians_match_central_differences(*rest.cost, rest.parameters));
+  a[0] = 0.2, a[2] = -0.1;
+  ASSERT_TRUE(rest.cost->Evaluate(rest.parameters.data(), r, nullptr));
+  EXPECT_NEAR(r[0], 0.8, 1e-12);
+  EXPECT_NEAR(r[1], 0, 1e-12);
+  EXPECT_NEAR(r[2], -0.4, 1e-12);
+  EXPECT_TRUE(testing::jacobians_match_central_differences(*rest.cost, rest.parameters));
+}
+
 }  // namespace
 }  // namespace s3o

@@ -173,6 +173,7 @@ void EnergyOptions::Check() const {
   nonneg(smooth_translation, "smooth_translation");
   nonneg(smooth_rotation, "smooth_rotation");
   nonneg(bone_velocity, "bone_velocity");
+  nonneg(rest_prior, "rest_prior");
   nonneg(focal_prior, "focal_prior");
   require(rigidity_lambda > 0 && std::isfinite(rigidity_lambda), "rigidity_lambda must be positive");
   require(symmetry_max_distance > 0 && symmetry_max_distance <= 1,
@@ -471,6 +472,9 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
                                             c.rotation_block(bone), options.smooth_rotation)
                 .add_to(&problem);
       }
+      if (options.rest_prior > 0 && bones_move(t))
+        for (int bone = 1; bone < B; ++bone)
+          make_rotation_rest_residual(state.poses[t].rotation_block(bone), options.rest_prior).add_to(&problem);
       if (has_next && options.bone_velocity > 0 && (bones_move(t) || bones_move(t + 1)))
         for (int bone = 1; bone < B; ++bone)
           make_motion_smoothness_residual(MotionBlock::kRotation, state.poses[t].rotation_block(bone),

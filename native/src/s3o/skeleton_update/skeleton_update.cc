@@ -138,17 +138,17 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
   current.Check();
 
   result.structure_changed = !same_structure(model.skeleton, current.skeleton);
+  const double extent = skeleton_extent(model.skeleton);
   if (!result.structure_changed) {
     double shift = 0;
     for (int b = 0; b < model.skeleton.size(); ++b)
       shift = std::max({shift, (model.skeleton.bones[b].head - current.skeleton.bones[b].head).norm(),
                         (model.skeleton.bones[b].tail - current.skeleton.bones[b].tail).norm()});
-    const double extent = skeleton_extent(model.skeleton);
     result.max_joint_shift = extent > 0 ? shift / extent : 0;
   }
   result.changed = result.structure_changed || result.max_joint_shift > options.joint_tolerance;
   // Rounding is no change: a model already settled must read as unchanged.
-  const double extent = skeleton_extent(model.skeleton), tiny = 1e-9;
+  const double tiny = 1e-9;
   auto moved = [&](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double scale) {
     return a.rows() != b.rows() || a.cols() != b.cols() ||
            (a.size() > 0 && (a - b).cwiseAbs().maxCoeff() > tiny * scale);
