@@ -82,10 +82,18 @@ def body(c):
                              "('preprocess', 'coarse', 'fine')))"], capture_output=True, text=True)
         has_phases = "PHASES True" in r0.stdout
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
+                                "--merge-threshold", "0.9", "--rest-prior", "1",
                                 "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
                 f"the phases run on a small clip: rc {rc} {errors}")
+        import glob
+        metas = [json.load(open(p)) for p in
+                 glob.glob(os.path.join(out, "s3o_cache", "**", "reconstruction.json"), recursive=True)]
+        fine = [m["settings"] for m in metas if "fine_s" in m.get("phases", {})]
+        c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
+                fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160,
+                f"the settings reach the native fine phase: {fine}")
         progress = [ln for ln in said if "%" in ln]
         c.check(len(progress) >= 2, f"progress lines printed: {progress[:5]}")
     else:
