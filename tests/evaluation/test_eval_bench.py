@@ -68,7 +68,9 @@ write_bundle(args["--out"], V, F, scenes.K, extra={{"phases": {{"preprocess_s": 
 """
 
 
-def test_a_whole_run_writes_the_table(tmp_path):
+def bench_on_a_plate(tmp_path, section, document=None):
+    """scripts/bench --only SECTION on the plate clip with the stand-in CLI: (the run, the
+    document's text, the plate row of its table as column -> cell)."""
     offsets = [0, 4, 8, 12]
     data = tmp_path / "plate"
     scenes.plate_data(data, offsets)
@@ -76,41 +78,32 @@ def test_a_whole_run_writes_the_table(tmp_path):
     fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
     fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
     out = tmp_path / "BENCH.md"
-    out.write_text("# Benchmarks\n\nkept text\n")
-    r = run([PY, REPO / "scripts" / "bench", "--only", "reconstruction", "--clips", data, "--s3o", fake,
+    if document is not None:
+        out.write_text(document)
+    r = run([PY, REPO / "scripts" / "bench", "--only", section, "--clips", data, "--s3o", fake,
              "--out", out, "--cache", tmp_path / "cache"])
     assert r.returncode == 0, r.stdout + r.stderr
     text = out.read_text()
-    assert "kept text" in text and "<!-- bench:reconstruction -->" in text and "<!-- /bench:reconstruction -->" in text
-    assert "scripts/bench --only reconstruction" in text
     row = next(l for l in text.splitlines() if l.startswith("| plate |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     header = next(l for l in text.splitlines() if l.startswith("| clip |"))
-    col = dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
+    return r, text, dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
+
+
+def test_a_whole_run_writes_the_table(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "reconstruction", "# Benchmarks\n\nkept text\n")
+    assert "kept text" in text and "<!-- bench:reconstruction -->" in text and "<!-- /bench:reconstruction -->" in text
+    assert "scripts/bench --only reconstruction" in text
     assert col["status"] == "ok" and col["frames"] == "4"
     assert col["PCK-T"] == "100.0" and col["mIoU"] == "1.000" and col["preprocess s"] == "0.5"
     assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
-    r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", out])
+    r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", tmp_path / "BENCH.md"])
     assert r.returncode == 2 and "nosuch" in r.stderr
 
 
 def test_the_rest_prior_section_runs_every_clip_with_the_prior(tmp_path):
-    offsets = [0, 4, 8, 12]
-    data = tmp_path / "plate"
-    scenes.plate_data(data, offsets)
-    fake = tmp_path / "s3o"
-    fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
-    fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
-    out = tmp_path / "BENCH.md"
-    r = run([PY, REPO / "scripts" / "bench", "--only", "rest-prior", "--clips", data, "--s3o", fake,
-             "--out", out, "--cache", tmp_path / "cache"])
-    assert r.returncode == 0, r.stdout + r.stderr
-    text = out.read_text()
+    _, text, col = bench_on_a_plate(tmp_path, "rest-prior")
     assert "<!-- bench:rest-prior -->" in text and "--rest-prior 4" in text
-    row = next(l for l in text.splitlines() if l.startswith("| plate |"))
-    cells = [c.strip() for c in row.strip("|").split("|")]
-    header = next(l for l in text.splitlines() if l.startswith("| clip |"))
-    col = dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
     assert col["status"] == "ok" and col["PCK-T"] == "100.0" and col["mIoU"] == "1.000"
     logs = list((tmp_path / "cache" / "runs").glob("rest-prior-*/reconstruct.log"))
     assert len(logs) == 1 and "--rest-prior 4" in logs[0].read_text()

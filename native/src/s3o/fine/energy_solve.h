@@ -138,12 +138,13 @@ struct EnergyOptions {
   double smooth_translation = 2.0;  // acceleration of the root translation
   double smooth_rotation = 20.0;    // acceleration of every rotation (pixels per radian)
   double bone_velocity = 2.0;       // velocity of the bone rotations (pixels per radian)
-  // The rest prior: each bone's rotation from the canonical pose (pixels per radian), in
-  // the joint solve only (the frame-by-frame tracking goes without it: there it held the
-  // legs from their silhouettes). It holds a limb where the footage does not see it move,
-  // a leg turning towards the camera. Off by default, as it trades the fit for steadier
-  // limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 51.1 -> 59.6, PCK-T breakdance
-  // 18.8 -> 15.0, creature-s2 79.7 -> 78.4).
+  // The rest prior: each bone's rotation from the canonical pose (pixels per radian). It
+  // holds a limb where the footage does not see it move, a leg turning towards the camera.
+  // The CLI's --rest-prior sets it for the joint solve (FineOptions::energy) only; the
+  // frame-by-frame tracking's stays 0, since there it held the legs from their silhouettes
+  // (at 10, creature-s2 PCK-T 80.4 -> 76.0 at --threads 1). Off by default, as it trades
+  // the fit for steadier limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 51.1 -> 59.6,
+  // PCK-T breakdance 18.8 -> 15.0, creature-s2 79.7 -> 78.4).
   double rest_prior = 0.0;
   double focal_prior = 100.0;       // residual weight * relative focal change
   LossOptions silhouette_loss{"huber", 8.0};
