@@ -187,6 +187,9 @@ def test_reconstruct_on_dog_follows_the_subject(cli, davis, tmp_path):
     s = json.loads(r.stdout)
     assert {"preprocess_s", "coarse_s", "fine_s"} <= set(s["phases"])
     assert s["mean_iou"] > 0.8
+    stages = {st["stage"]: st for st in s["stages"]}
+    assert {"start", "tracked", "epoch 4"} <= set(stages) and s["stages"][-1]["stage"] == "epoch 4"
+    assert stages["epoch 4"]["mean_iou"] > stages["start"]["mean_iou"]  # the fit follows the dog
     check_bundle(tmp_path / "bundle")
     debug = {p.name for p in (tmp_path / "bundle" / "debug").iterdir()}
     assert {"skeleton2d.png", "coarse_overlay.png"} <= debug
@@ -205,6 +208,11 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     check_bundle(tmp_path / "b")
     meta = json.loads((tmp_path / "b" / "reconstruction.json").read_text())
     assert meta["settings"]["rest_prior"] == 2 and meta["settings"]["epochs"] == 1
+    # the fit's IoU at each stage, for people to see where a clip is won or lost
+    stages = json.loads(r.stdout)["stages"]
+    assert [st["stage"] for st in stages] == ["start", "tracked", "epoch 1"]
+    assert all(0 <= st["mean_iou"] <= 1 and 0 <= st["canonical_iou"] <= 1 for st in stages)
+    assert stages[-1]["mean_iou"] > 0.5
     # a negative prior is refused by name before any work, and nothing is written
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
             "--out", tmp_path / "neg", "--rest-prior", -1)

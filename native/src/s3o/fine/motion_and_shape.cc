@@ -1,12 +1,16 @@
 #include "s3o/fine/motion_and_shape.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <string>
 
+#include <opencv2/core/utility.hpp>
+
 #include "s3o/core/error.h"
 #include "s3o/core/threads.h"
 #include "s3o/fine/observations.h"
+#include "s3o/render/silhouette.h"
 
 namespace s3o {
 
@@ -54,6 +58,29 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The state's silhouette IoU against the masks: the mean over the usable frames and that
+// of frame c. Frames render independently, so they are spread over OpenCV's threads.
+FineStage fit_iou(const FitState& state, const Observations& obs, int c, const std::string& name) {
+  const int T = state.num_frames();
+  const PinholeCamera camera = state.current_camera();
+  std::vector<double> iou(T, -1.0);
+  cv::parallel_for_(cv::Range(0, T), [&](const cv::Range& range) {
+    for (int t = range.start; t < range.end; ++t)
+      if (obs.frames[t].usable) {
+        const Eigen::MatrixXd posed = state.posed(t);
+        cv::Mat silhouette = cv::Mat::zeros(camera.height, camera.width, CV_8UC1);
+        if (posed.allFinite()) render_silhouette(posed, state.faces, camera, &silhouette);
+        iou[t] = silhouette_iou(silhouette, obs.frames[t].mask);
+      }
+  });
+  FineStage stage{name, 0, std::max(0.0, iou[c])};
+  int usable = 0;
+  for (double v : iou)
+    if (v >= 0) stage.mean_iou += v, ++usable;
+  stage.mean_iou = usable > 0 ? stage.mean_iou / usable : 0.0;
+  return stage;
+}
+
 bool same_joints(const Skeleton& a, const Skeleton& b) {
   if (a.size() != b.size()) return false;
   for (int i = 0; i < a.size(); ++i)
@@ -87,10 +114,13 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   FitState state = make_fit_state(coarse, lambda);
   auto device = std::make_shared<const RayDevice>();
 
+  auto record = [&](const std::string& name) { report.stages.push_back(fit_iou(state, obs, c, name)); };
+
   // 1. Initialisation: outwards from the canonical frame.
   auto t0 = std::chrono::steady_clock::now();
   for (int t = 0; t < T; ++t)
     if (t != c) state.poses[t] = state.poses[c];
+  record("start");
   TrackingOptions tracking = options.tracking;
   tracking.threads = threads;
   const double tracked = 0.3;
@@ -98,6 +128,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   report.hypotheses_tried = tr.hypotheses_tried;
   report.hypotheses_taken = tr.hypotheses_taken;
   report.tracking_seconds = seconds_since(t0);
+  record("tracked");
 
   // 2. The joint solve.
   t0 = std::chrono::steady_clock::now();
@@ -141,6 +172,8 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
         report.shape_residuals = rs.residual_blocks;
       }
     }
+    const std::string number = std::to_string(epoch + 1);
+    record("epoch " + number);
     if (epoch + 1 == options.epochs) break;
     // Even resampling.
     if (shape && options.resample_every > 0 && (epoch + 1 - options.warmup_epochs) % options.resample_every == 0) {
@@ -149,6 +182,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
       try {
         resample_state(state, ro, lambda);
         ++report.resamplings;
+        record("resampled " + number);
       } catch (const InputError&) {
         // A mesh that folded into something CGAL cannot remesh keeps its vertices; the
         // next resampling tries again.
@@ -166,6 +200,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
         if (reference.rows() == state.num_vertices()) state.reference = reference, state.refresh(lambda);
         ++report.model_updates;
         if (!same_joints(before, model.skeleton)) ++report.skeleton_changes;
+        record("M-step " + number);
       }
     }
   }
@@ -174,14 +209,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   ArticulatedModel out = coarse;
   store_fit_state(state, &out);
   out.Check();
-  int usable = 0;
-  double sum = 0;
-  for (int t = 0; t < T; ++t) {
-    if (!obs.frames[t].usable) continue;
-    sum += silhouette_iou(render_frame(state, t, false).silhouette, obs.frames[t].mask);
-    ++usable;
-  }
-  report.mean_iou = usable > 0 ? sum / usable : 0.0;
+  report.mean_iou = report.stages.back().mean_iou;
   if (report_out) *report_out = report;
   clock.tick(1.0, "mean IoU " + std::to_string(report.mean_iou), true);
   return out;

@@ -21,6 +21,8 @@
 #pragma once
 
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "s3o/core/progress.h"
 #include "s3o/fine/energy_solve.h"
@@ -55,6 +57,14 @@ struct FineOptions {
   void Check() const;  // throws InputError naming the setting
 };
 
+// The fit's silhouette IoU at one point of the phase, for people to see where a clip's
+// fit is won or lost.
+struct FineStage {
+  std::string name;          // "start", "tracked", "epoch 2", "resampled 2", "M-step 2"
+  double mean_iou = 0;       // over the usable frames
+  double canonical_iou = 0;  // of the canonical frame
+};
+
 struct FineReport {
   double tracking_seconds = 0, joint_seconds = 0;
   int hypotheses_tried = 0, hypotheses_taken = 0;
@@ -62,6 +72,10 @@ struct FineReport {
   // added, removed, re-parented or a joint moved).
   int model_updates = 0, skeleton_changes = 0, resamplings = 0;
   double mean_iou = 0;  // over the usable frames, at the end
+  // In order: the start (every frame in the canonical pose), after the tracking, after
+  // each epoch, after each resampling and each M-step whose model was taken. The last is
+  // the last epoch's, the end (its mean_iou is the one above).
+  std::vector<FineStage> stages;
   // Of the joint solve: wall time of renders and correspondences, of building the
   // problems, of Ceres; residual blocks of the last motion and shape solves.
   double render_seconds = 0, build_seconds = 0, solve_seconds = 0;

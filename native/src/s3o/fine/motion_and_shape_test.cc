@@ -1,6 +1,8 @@
 #include "s3o/fine/motion_and_shape.h"
 
 #include <algorithm>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -49,6 +51,18 @@ TEST(FineMotionAndShape, FollowsASyntheticWalk) {
   double worst = 1;
   for (int t = 0; t < T; ++t) worst = std::min(worst, model_iou(fitted, footage, t));
   EXPECT_GE(worst, 0.9) << "mean " << report.mean_iou;
+  // The IoU at each stage: the canonical pose in every frame, the tracking, each epoch.
+  std::vector<std::string> names;
+  for (const FineStage& s : report.stages) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"start", "tracked", "epoch 1", "epoch 2"}));
+  ASSERT_EQ(report.stages.size(), 4u);
+  EXPECT_GT(report.stages[0].canonical_iou, 0.95);  // the truth's own pose
+  EXPECT_LT(report.stages[0].mean_iou, report.stages[1].mean_iou - 0.05);  // the walk moved on
+  EXPECT_EQ(report.stages.back().mean_iou, report.mean_iou);
+  for (const FineStage& s : report.stages) {
+    EXPECT_GE(s.mean_iou, 0.0) << s.name;
+    EXPECT_LE(s.mean_iou, 1.0) << s.name;
+  }
   // The posed vertices follow the truth's (same mesh until a resampling).
   if (fitted.num_vertices() == truth.num_vertices()) {
     double err = 0;
@@ -90,6 +104,9 @@ TEST(FineMotionAndShape, DegenerateFramesGiveNoNaNAndAValidBundle) {
   FineReport report;
   const ArticulatedModel fitted = fit_motion_and_shape(start, footage, flow, options, {}, &report);
   EXPECT_EQ(epochs_seen, options.epochs - 1);  // between epochs
+  ASSERT_FALSE(report.stages.empty());
+  EXPECT_EQ(report.stages.back().name, "epoch 2");  // a hook that changed nothing is no stage
+  EXPECT_EQ(report.stages.size(), 4u);
   for (int t = 0; t < T; ++t) {
     EXPECT_TRUE(fitted.poses[t].translation.allFinite()) << t;
     EXPECT_TRUE(fitted.poses[t].rotations.allFinite()) << t;
@@ -132,6 +149,10 @@ TEST(FineMotionAndShape, TheMStepsModelIsTakenEvenWhenTheSkeletonStayed) {
   EXPECT_EQ(fitted.skeleton.bones[leaf].tail, tail);
   EXPECT_EQ(report.model_updates, 2);
   EXPECT_EQ(report.skeleton_changes, 1);
+  std::vector<std::string> names;
+  for (const FineStage& s : report.stages) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"start", "tracked", "epoch 1", "M-step 1", "epoch 2", "M-step 2",
+                                             "epoch 3"}));
 }
 
 TEST(FineMotionAndShape, CancelStopsTheSolve) {

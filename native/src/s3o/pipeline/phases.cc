@@ -246,6 +246,10 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                {"skeleton_changes", report.skeleton_changes},
                {"resamplings", report.resamplings},
                {"seconds", seconds_since(t0)}};
+  json stages = json::array();
+  for (const FineStage& st : report.stages)
+    stages.push_back({{"stage", st.name}, {"mean_iou", st.mean_iou}, {"canonical_iou", st.canonical_iou}});
+  info["stages"] = stages;  // the working resolution's IoU, where the fit gained or lost
   if (updates > 0) info["last_skeleton_update"] = last_update->summary();
 
   AtomicFolder folder(entry);
