@@ -90,6 +90,47 @@ cv::Mat banded_log_odds(const cv::Mat& image, const cv::Rect& roi, const cv::Rec
   return lo;
 }
 
+// The background that matters is the near one: the box grown by half its size.
+cv::Rect near_box(cv::Size size, const cv::Rect& box) {
+  const int gx = box.width / 2 + 8, gy = box.height / 2 + 8;
+  return cv::Rect(box.x - gx, box.y - gy, box.width + 2 * gx, box.height + 2 * gy) &
+         cv::Rect(0, 0, size.width, size.height);
+}
+
+// Motion against the background, in units of the background's own residual: the flow to
+// the neighbour frame, the background's homography fitted around the box. Returns the
+// cue (empty when off, without a neighbour, or when the homography cannot be fitted) and
+// sets `residual` to the raw residual (pixels) the cue was scaled from.
+cv::Mat motion_cue(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                   const BoxSegmentationOptions& o, const Progress& progress, cv::Mat* residual) {
+  const cv::Mat& image = frames[frame];
+  const int T = static_cast<int>(frames.size());
+  *residual = cv::Mat();
+  if (o.motion_weight <= 0 || T < 2) return cv::Mat();
+  const cv::Rect roi = near_box(image.size(), box);
+  cv::Mat near_outside = region(image.size(), roi);
+  near_outside(box).setTo(0);
+  const cv::Mat pull = compute_flow(image, frames[frame + 1 < T ? frame + 1 : frame - 1], o.flow);
+  progress.check();
+  *residual = background_motion_residual(pull, near_outside);
+  if (residual->empty()) return cv::Mat();
+  std::vector<float> r;
+  for (int y = roi.y; y < roi.y + roi.height; y += 2)
+    for (int x = roi.x; x < roi.x + roi.width; x += 2)
+      if (near_outside.at<uchar>(y, x)) r.push_back(residual->at<float>(y, x));
+  double noise = 1;
+  if (!r.empty()) {
+    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+    noise = std::max(1.0, 2.0 * r[r.size() / 2]);
+  }
+  // One-sided: moving against the background says subject (up to +4); moving with it
+  // says background only weakly (down to -2), since a subject may stand still.
+  cv::Mat motion = (*residual - noise) * (1.0 / noise);
+  cv::max(motion, -2.0, motion);
+  cv::min(motion, 4.0, motion);
+  return motion;
+}
+
 cv::Mat segment_grabcut(const cv::Mat& image, const cv::Rect& box, const cv::Mat& strokes,
                         const BoxSegmentationOptions& o, const Progress& progress) {
   cv::Mat gc(image.size(), CV_8UC1, cv::Scalar(cv::GC_BGD));
@@ -113,11 +154,7 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
                          const cv::Mat& strokes, const BoxSegmentationOptions& o,
                          const Progress& progress) {
   const cv::Mat& image = frames[frame];
-  const cv::Rect all(0, 0, image.cols, image.rows);
-  // The background that matters is the near one: work in the box grown by half its size.
-  const int gx = box.width / 2 + 8, gy = box.height / 2 + 8;
-  const cv::Rect roi =
-      cv::Rect(box.x - gx, box.y - gy, box.width + 2 * gx, box.height + 2 * gy) & all;
+  const cv::Rect roi = near_box(image.size(), box);
   cv::Mat near_outside = region(image.size(), roi);
   near_outside(box).setTo(0);
 
@@ -128,31 +165,8 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
     fixed.setTo(kCutBackground, strokes == kCutBackground);
   }
 
-  // Motion against the background, in units of the background's own residual: the flow to
-  // the neighbour frame, the background's homography fitted around the box.
-  cv::Mat motion, residual;
-  const int T = static_cast<int>(frames.size());
-  if (o.motion_weight > 0 && T > 1) {
-    const cv::Mat pull = compute_flow(image, frames[frame + 1 < T ? frame + 1 : frame - 1], o.flow);
-    progress.check();
-    residual = background_motion_residual(pull, near_outside);
-    if (!residual.empty()) {
-      std::vector<float> r;
-      for (int y = roi.y; y < roi.y + roi.height; y += 2)
-        for (int x = roi.x; x < roi.x + roi.width; x += 2)
-          if (near_outside.at<uchar>(y, x)) r.push_back(residual.at<float>(y, x));
-      double noise = 1;
-      if (!r.empty()) {
-        std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
-        noise = std::max(1.0, 2.0 * r[r.size() / 2]);
-      }
-      // One-sided: moving against the background says subject (up to +4); moving with it
-      // says background only weakly (down to -2), since a subject may stand still.
-      motion = (residual - noise) * (1.0 / noise);
-      cv::max(motion, -2.0, motion);
-      cv::min(motion, 4.0, motion);
-    }
-  }
+  cv::Mat residual;
+  const cv::Mat motion = motion_cue(frames, frame, box, o, progress, &residual);
 
   // The first subject model: the part of the box least like the background around it.
   auto seed_mask = [&](uint64_t seed) {
@@ -264,6 +278,13 @@ size_t most_moving(const std::vector<cv::Mat>& masks, const cv::Mat& motion, con
     if (i == 0 || c > best_contrast) best_contrast = c, best = i;
   }
   return best;
+}
+
+cv::Mat box_motion(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                   const BoxSegmentationOptions& options, const Progress& progress) {
+  CV_Assert(frame >= 0 && frame < static_cast<int>(frames.size()));
+  cv::Mat residual;
+  return motion_cue(frames, frame, box, options, progress, &residual);
 }
 
 cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,

@@ -49,6 +49,14 @@ cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rec
                     const cv::Mat& strokes, const BoxSegmentationOptions& options,
                     const Progress& progress = {});
 
+// The motion cue segment_box judges its runs by: per pixel of frame `frame` (CV_32F, the
+// frame's size), how much it moves against the background's homography to the neighbour
+// frame, fitted around `box`, in units of the background's own residual, clamped to
+// [-2, 4]. Empty when the motion weight is 0, the footage has one frame or the
+// background's motion cannot be fitted.
+cv::Mat box_motion(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
+                   const BoxSegmentationOptions& options, const Progress& progress = {});
+
 // How much more the subject `mask` (CV_8UC1, nonzero = subject) moves than the rest of
 // `box`: the mean of `motion` (CV_32F, the motion cue, > 0 moving against the background)
 // over the mask's pixels in the box less its mean over the box's other pixels (a side

@@ -99,10 +99,12 @@ Plan make_plan(const std::vector<cv::Mat>& frames, cv::Size original_size,
   return plan;
 }
 
-// Carries `key_mask` of frame k to every other frame, both ways. Progress from `begin` to 1.
+// Carries `key_mask` of frame k to every other frame, both ways. Progress from `begin` to 1,
+// each frame reported as "segmented frame t", or as "<leg> (i/T)" when `leg` is given.
 std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
                                const cv::Mat& key_mask, const SegmentationOptions& o,
-                               const Progress& progress, double begin) {
+                               const Progress& progress, double begin,
+                               const std::string& leg = "") {
   const int T = static_cast<int>(frames.size());
   std::vector<cv::Mat> masks(T);
   masks[k] = key_mask > 127;
@@ -112,9 +114,9 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
   int done = 0;
   auto report = [&](int t) {
     ++done;
+    const std::string count = " (" + std::to_string(done) + "/" + std::to_string(T) + ")";
     progress.report(kPhase, begin + (1 - begin) * done / T,
-                    "segmented frame " + std::to_string(t) + " (" + std::to_string(done) + "/" +
-                        std::to_string(T) + ")");
+                    leg.empty() ? "segmented frame " + std::to_string(t) + count : leg + count);
   };
   report(k);
 
@@ -247,8 +249,44 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
       t = chunk.back() + step;
     }
   }
-  progress.report(kPhase, 1, "segmented " + std::to_string(T) + " frames");
+  if (leg.empty()) progress.report(kPhase, 1, "segmented " + std::to_string(T) + " frames");
   return masks;
+}
+
+// The marked frame's mask checked by a round trip: carried `round_trip` frames away (on,
+// or back when the footage ends first) and back again. A mask that took in clutter lying
+// over the subject on the marked frame (libby's dog behind a post: the post and the
+// ground between its legs) sheds it once the subject has moved clear, the windows having
+// learned its colours as background there, and comes back without it. But a round trip
+// may also lose parts the footage does not hold well (a shaded belly, dark trousers), so
+// the returned mask is taken only when it overlaps the box's by `round_trip_overlap` (the
+// same subject) and stands out more from the rest of the box in motion against the
+// background, the test that chose among the box segmentation's restarts.
+cv::Mat round_trip(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
+                   const cv::Mat& key, const SegmentationOptions& o, const cv::Mat& motion,
+                   const Progress& progress) {
+  const int T = static_cast<int>(frames.size());
+  int end = std::min(T - 1, k + o.round_trip);
+  if (end == k) end = std::max(0, k - o.round_trip);
+  if (o.round_trip == 0 || end == k || motion.empty()) return key;
+  // The frames from k to `end` and the plan for them; the way back is the same reversed.
+  std::vector<cv::Mat> path;
+  Plan sub = plan;
+  sub.strokes.clear();
+  for (int u = k, step = end > k ? 1 : -1;; u += step) {
+    path.push_back(frames[u]);
+    sub.strokes.push_back(plan.strokes[u]);
+    if (u == end) break;
+  }
+  const std::string to = "checking the marked frame's mask: to frame " + std::to_string(end);
+  const cv::Mat far = propagate(path, sub, 0, key, o, progress.sub(0, 0.5), 0, to).back();
+  std::reverse(path.begin(), path.end());
+  std::reverse(sub.strokes.begin(), sub.strokes.end());
+  const cv::Mat back = propagate(path, sub, 0, far, o, progress.sub(0.5, 1), 0,
+                                 "checking the marked frame's mask: back to frame " + std::to_string(k)).back();
+  const double overlap = cv::countNonZero(back & key) / std::max(1.0, static_cast<double>(cv::countNonZero(back | key)));
+  if (overlap < o.round_trip_overlap) return key;
+  return most_moving({key, back}, motion, plan.box) == 1 ? back : key;
 }
 
 }  // namespace
@@ -318,6 +356,10 @@ void SegmentationOptions::Check() const {
   require(emerge_below > 0 && emerge_below <= 1,
           "the area fraction below which parts seen again beside an occluder are sought must be in (0, 1]");
   require(std::isfinite(recover_bias), "the recovery bias must be a number");
+  require(round_trip >= 0 && round_trip <= 1000,
+          "the round trip must be between 0 (off) and 1000 frames, not " + std::to_string(round_trip));
+  require(round_trip_overlap >= 0 && round_trip_overlap <= 1,
+          "the round trip's least overlap with the box's mask must be in [0, 1]");
   weight(shape_gain, "shape gain");
   weight(smoothness, "smoothness");
   weight(background_ring, "background ring");
@@ -385,12 +427,18 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
   b.restarts = o.box_restarts;
   b.flow = o.flow;
   b.seed = o.seed;
-  const cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress);
+  cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress);
   require(cv::countNonZero(key) > 0,
           "nothing in the box " + box_text(o) + " on frame " + std::to_string(k) +
               " stands out from its surroundings; draw the box around the subject or add a "
               "foreground stroke");
-  return propagate(frames, plan, k, key, o, progress, 0.05);
+  if (o.round_trip > 0) {
+    progress.report(kPhase, 0.05, "checking the marked frame's mask " + std::to_string(o.round_trip) +
+                                      " frames away and back");
+    key = round_trip(frames, plan, k, key, o, box_motion(frames, k, plan.box, b, progress),
+                     progress.sub(0.05, 0.15));
+  }
+  return propagate(frames, plan, k, key, o, progress, o.round_trip > 0 ? 0.15 : 0.05);
 }
 
 std::vector<cv::Mat> propagate_masks(const std::vector<cv::Mat>& frames, cv::Size original_size,
@@ -487,6 +535,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
                 o.flow_consistency, o.motion_stray, o.window_anchor};
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
                   o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
+  j["round_trip"] = {o.round_trip, o.round_trip_overlap};
   j["seed"] = o.seed;
   return j.dump();
 }

@@ -5,7 +5,9 @@
 // 1. The marked frame (segmentation/box_segmentation.h): colour models of subject and
 //    background and a graph cut, alternated as GrabCut does, seeded by the part of the box
 //    least like its surroundings, with motion against the background as a second cue;
-//    restarted from several k-means seeds, the result that moves most kept.
+//    restarted from several k-means seeds, the result that moves most kept; then carried
+//    some frames away and back by step 2, the mask that returns kept instead when it
+//    moves more (clutter over the subject on the marked frame is shed once it moves clear).
 // 2. Propagation frame by frame in both directions from the marked frame
 //    (segmentation/propagation.h): the neighbour's mask warped by the optical flow
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
@@ -110,6 +112,12 @@ struct SegmentationOptions {
   double emerge_evidence = 4.5;
   double emerge_reach = 0.7;
   double emerge_below = 0.9;
+  // The marked frame's mask checked by a round trip (segmentation.cc round_trip): carried
+  // this many frames away and back, the returned mask kept in its place when it overlaps
+  // it by `round_trip_overlap` (IoU) and its subject moves more against the rest of the
+  // box (box_segmentation.h most_moving). 0 = off.
+  int round_trip = 15;
+  double round_trip_overlap = 0.5;
   uint64_t seed = 0;  // of the k-means in every colour model
 
   // Throws InputError naming the setting: a box that covers nothing (zero area or

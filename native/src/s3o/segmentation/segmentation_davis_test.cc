@@ -40,6 +40,28 @@ TEST(SegmentationDavis, DogFromTheFirstFramesBox) {
   EXPECT_GT(testing::iou(masks[0], truth[0]), 0.8);
 }
 
+// libby's first frame: a post crosses the dog, and the box's segmentation takes in the
+// post and the ground beside it and loses the tail (IoU 0.68). The round trip, 15 frames
+// on, where the dog has walked clear of the post, and back, gives 0.85.
+TEST(SegmentationDavis, LibbysMarkedFrameCheckedByARoundTrip) {
+  const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/libby";
+  if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
+  FrameSequence seq = read_frames(clip + "/frames", 480);
+  seq.frames.resize(16);
+  const cv::Mat full = cv::imread(list_files(clip + "/masks")[0], cv::IMREAD_GRAYSCALE) > 0;
+  cv::Mat small;
+  cv::resize(full, small, seq.working_size, 0, 0, cv::INTER_AREA);
+  const cv::Rect r = cv::boundingRect(full);
+  SegmentationOptions o;
+  o.box_x0 = r.x, o.box_y0 = r.y, o.box_x1 = r.x + r.width, o.box_y1 = r.y + r.height;
+  o.round_trip = 0;
+  const double plain = testing::iou(segment_video(seq.frames, seq.original_size, o)[0], small > 127);
+  o.round_trip = SegmentationOptions().round_trip;
+  const double checked = testing::iou(segment_video(seq.frames, seq.original_size, o)[0], small > 127);
+  EXPECT_LT(plain, 0.75);
+  EXPECT_GT(checked, 0.8);
+}
+
 // The marked frame of breakdance: k-means from seed 1 or 2 once settled on the dancer
 // without his legs (IoU 0.49, against 0.74 from seed 0); the restarts, the one that
 // moves most kept, give the whole dancer from every seed.

@@ -67,6 +67,28 @@ TEST(Segmentation, SyntheticClipFromTheFirstFrame) {
   EXPECT_GT(mean_iou(masks, clip.masks), 0.88);
 }
 
+// A post across the subject on the marked frame splits it, and the box's segmentation
+// keeps the larger piece: the tail's side is lost (libby's dog behind a post). Carried 15
+// frames on, where the subject has passed the post, and back, the mask holds both sides,
+// and its subject stands out more in motion from the rest of the box, so it is kept.
+TEST(Segmentation, ARoundTripFindsThePartBeyondAPost) {
+  const cv::Size size(240, 160);
+  const auto clip = testing::behind_a_post(20, size, 4.0, 60, 6);
+  SegmentationOptions o = options_for(clip);
+  o.round_trip = 0;
+  const auto plain = segment_video(clip.frames, size, o);
+  EXPECT_LT(testing::iou(plain[0], clip.masks[0]), 0.8);
+  o.round_trip = 15;
+  const auto checked = segment_video(clip.frames, size, o);
+  EXPECT_GT(testing::iou(checked[0], clip.masks[0]), 0.9);
+  EXPECT_GT(mean_iou(checked, clip.masks), mean_iou(plain, clip.masks) + 0.02);
+  // A mask that comes back overlapping the box's by less than round_trip_overlap is not
+  // the same subject: the box's stays.
+  o.round_trip_overlap = 0.95;
+  const auto refused = segment_video(clip.frames, size, o);
+  EXPECT_EQ(cv::countNonZero(refused[0] != plain[0]), 0);
+}
+
 TEST(Segmentation, BoxOnAMiddleFrameGoesBothWays) {
   const auto clip = testing::moving_subject(11, cv::Size(240, 160));
   const SegmentationOptions o = options_for(clip, 5);
@@ -188,6 +210,14 @@ TEST(Segmentation, BadSettingsAreNamed) {
   o.box_x1 = o.box_y1 = 10;
   o.window_anchor = 1;
   EXPECT_NE(input_error([&] { o.Check(); }).find("window anchor"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.round_trip = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("round trip must be"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.round_trip_overlap = 1.5;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("round trip's least overlap"), std::string::npos);
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -261,6 +291,12 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.box_restarts = 1;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.round_trip = 0;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.round_trip_overlap = 0.7;
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
 }
 
