@@ -152,7 +152,7 @@ cv::Mat segment_grabcut(const cv::Mat& image, const cv::Rect& box, const cv::Mat
 
 cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
                          const cv::Mat& strokes, const BoxSegmentationOptions& o,
-                         const Progress& progress) {
+                         const Progress& progress, const BackgroundModel& background) {
   const cv::Mat& image = frames[frame];
   const cv::Rect roi = near_box(image.size(), box);
   cv::Mat near_outside = region(image.size(), roi);
@@ -167,6 +167,9 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
 
   cv::Mat residual;
   const cv::Mat motion = motion_cue(frames, frame, box, o, progress, &residual);
+  const cv::Mat still = background.empty() || o.background_weight <= 0
+                            ? cv::Mat()
+                            : o.background_weight * background_log_odds(image, background, roi);
 
   // The first subject model: the part of the box least like the background around it.
   auto seed_mask = [&](uint64_t seed) {
@@ -216,6 +219,7 @@ cv::Mat segment_iterated(const std::vector<cv::Mat>& frames, int frame, const cv
                                                o.background_components, seed + 2)
                              : colour_log_odds(image, roi, fg, bg, kColourLimit);
       if (!motion.empty()) lo += o.motion_weight * motion(roi);
+      if (!still.empty()) lo += still;
       const cv::Mat cut = graph_cut(image(roi), lo, fixed(roi), o.smoothness);
       cv::Mat next = cv::Mat::zeros(image.size(), CV_8UC1);
       cut.copyTo(next(roi));
@@ -289,13 +293,13 @@ cv::Mat box_motion(const std::vector<cv::Mat>& frames, int frame, const cv::Rect
 
 cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
                     const cv::Mat& strokes, const BoxSegmentationOptions& options,
-                    const Progress& progress) {
+                    const Progress& progress, const BackgroundModel& background) {
   CV_Assert(frame >= 0 && frame < static_cast<int>(frames.size()));
   const cv::Mat& image = frames[frame];
   CV_Assert(image.type() == CV_8UC3 && box.area() > 0 &&
             (box & cv::Rect(0, 0, image.cols, image.rows)) == box);
   if (options.method == "grabcut") return segment_grabcut(image, box, strokes, options, progress);
-  return segment_iterated(frames, frame, box, strokes, options, progress);
+  return segment_iterated(frames, frame, box, strokes, options, progress, background);
 }
 
 }  // namespace s3o

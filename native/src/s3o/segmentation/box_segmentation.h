@@ -20,6 +20,7 @@
 #include <opencv2/core.hpp>
 
 #include "s3o/core/progress.h"
+#include "s3o/segmentation/background_model.h"
 #include "s3o/flow/flow.h"
 
 namespace s3o {
@@ -31,6 +32,8 @@ struct BoxSegmentationOptions {
   int background_components = 8;     // and of the background's ("iterated")
   double seed_fraction = 0.4;        // of the box that seeds the subject model; 0 = all
   double motion_weight = 0.5;        // of the motion cue ("iterated"); 0 = off
+  double background_weight = 1.0;    // of background subtraction ("iterated", when segment_box
+                                     // is given a background); 0 = off
   double smoothness = 20;            // graph-cut smoothness ("iterated"; GrabCut's is 50)
   int background_bands = 8;          // bands of rows beside the box with a background model
                                      // of their own ("iterated"); 0 or 1 = off
@@ -43,11 +46,12 @@ struct BoxSegmentationOptions {
 };
 
 // `frames`: T x CV_8UC3; `frame`: the marked one; `box`: working pixels inside the frame;
-// `strokes`: empty or CV_8UC1 of CutLabel (graph_cut.h) for this frame. Returns CV_8UC1
-// 0/255: the largest piece with small holes filled, the strokes obeyed.
+// `strokes`: empty or CV_8UC1 of CutLabel (graph_cut.h) for this frame; `background`: the
+// still camera's background (background_model.h) or empty. Returns CV_8UC1 0/255: the
+// largest piece with small holes filled, the strokes obeyed.
 cv::Mat segment_box(const std::vector<cv::Mat>& frames, int frame, const cv::Rect& box,
                     const cv::Mat& strokes, const BoxSegmentationOptions& options,
-                    const Progress& progress = {});
+                    const Progress& progress = {}, const BackgroundModel& background = {});
 
 // The motion cue segment_box judges its runs by: per pixel of frame `frame` (CV_32F, the
 // frame's size), how much it moves against the background's homography to the neighbour

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "s3o/flow/flow.h"
+#include "s3o/segmentation/background_model.h"
 #include "s3o/segmentation/graph_cut.h"
 #include "s3o/segmentation/local_classifiers.h"
 #include "s3o/footage/mask_ops.h"
@@ -113,6 +114,8 @@ cv::Mat step_local(const PropagationInput& in, const cv::Mat& warped, const cv::
   }
   if (o.global_weight > 0)
     extra += o.global_weight * colour_log_odds(image, r, in.key.subject, in.key.background, kColourLimit);
+  if (o.background_weight > 0 && !in.background.empty())
+    extra += o.background_weight * background_log_odds(image, in.background, r);
 
   const bool fusion = o.method == "fusion";
   const double knot_scale = std::max(image.cols, image.rows) / 480.0;

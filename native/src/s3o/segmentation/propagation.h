@@ -23,6 +23,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "s3o/segmentation/background_model.h"
 #include "s3o/segmentation/colour_model.h"
 #include "s3o/segmentation/segmentation.h"
 
@@ -36,6 +37,7 @@ struct PropagationInput {
   cv::Mat strokes;                        // CV_8UC1 CutLabel of frame t, or empty
   ColourModels running;                   // colour models of the recent frames
   ColourModels key;                       // colour models of the marked frame
+  BackgroundModel background;  // the still camera's background (background_model.h), or empty
 };
 
 // The mask of frame t, CV_8UC1 0/255. `kept_warped` (if given) says whether the area cap

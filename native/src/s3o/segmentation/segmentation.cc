@@ -15,6 +15,7 @@
 
 #include "s3o/core/error.h"
 #include "s3o/core/files.h"
+#include "s3o/segmentation/background_model.h"
 #include "s3o/segmentation/box_segmentation.h"
 #include "s3o/segmentation/colour_model.h"
 #include "s3o/segmentation/frames.h"
@@ -74,10 +75,11 @@ struct Plan {
   double scale = 1;
   cv::Rect box;                  // working pixels, inside the frame
   std::vector<cv::Mat> strokes;  // per frame: stroke_map or empty
+  BackgroundModel background;    // the still camera's background, or empty
 };
 
 Plan make_plan(const std::vector<cv::Mat>& frames, cv::Size original_size,
-               const SegmentationOptions& o) {
+               const SegmentationOptions& o, const Progress& progress) {
   require(!frames.empty(), "there are no frames to segment");
   const int T = static_cast<int>(frames.size());
   o.CheckAgainst(original_size, T);
@@ -96,6 +98,8 @@ Plan make_plan(const std::vector<cv::Mat>& frames, cv::Size original_size,
   require(plan.box.area() > 0, "the box " + box_text(o) + " covers nothing at the working resolution");
   plan.strokes.resize(T);
   for (int t = 0; t < T; ++t) plan.strokes[t] = stroke_map(o.strokes, t, size, plan.scale);
+  if (o.background_weight > 0 || o.box_background_weight > 0)
+    plan.background = still_background(frames, o.flow, {}, progress);
   return plan;
 }
 
@@ -179,6 +183,7 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
         in.strokes = plan.strokes[u];
         in.running = running;
         in.key = key;
+        in.background = plan.background;
         bool kept_warped = false;
         masks[u] = propagate_step(in, o, seed, &kept_warped);
         int area = cv::countNonZero(masks[u]);
@@ -361,6 +366,8 @@ void SegmentationOptions::Check() const {
   require(round_trip_overlap >= 0 && round_trip_overlap <= 1,
           "the round trip's least overlap with the box's mask must be in [0, 1]");
   weight(shape_gain, "shape gain");
+  weight(background_weight, "background subtraction weight");
+  weight(box_background_weight, "box background subtraction weight");
   weight(smoothness, "smoothness");
   weight(background_ring, "background ring");
   weight(reach, "reach");
@@ -412,7 +419,7 @@ SegmentationOptions box_segmentation_options(const std::vector<double>& box, int
 
 std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size original_size,
                                    const SegmentationOptions& o, const Progress& progress) {
-  const Plan plan = make_plan(frames, original_size, o);
+  const Plan plan = make_plan(frames, original_size, o, progress);
   const int k = o.box_frame;
   progress.report(kPhase, 0, "segmenting the marked frame " + std::to_string(k));
   BoxSegmentationOptions b;
@@ -422,12 +429,13 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
   b.background_components = o.box_background_components;
   b.seed_fraction = o.box_seed;
   b.motion_weight = o.box_motion_weight;
+  b.background_weight = o.box_background_weight;
   b.smoothness = o.box_smoothness;
   b.background_bands = o.box_background_bands;
   b.restarts = o.box_restarts;
   b.flow = o.flow;
   b.seed = o.seed;
-  cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress);
+  cv::Mat key = segment_box(frames, k, plan.box, plan.strokes[k], b, progress, plan.background);
   require(cv::countNonZero(key) > 0,
           "nothing in the box " + box_text(o) + " on frame " + std::to_string(k) +
               " stands out from its surroundings; draw the box around the subject or add a "
@@ -450,7 +458,7 @@ std::vector<cv::Mat> propagate_masks(const std::vector<cv::Mat>& frames, cv::Siz
   o.box_x1 = original_size.width;
   o.box_y1 = original_size.height;
   o.box_frame = key_frame;
-  const Plan plan = make_plan(frames, original_size, o);
+  const Plan plan = make_plan(frames, original_size, o, progress);
   require(key_mask.type() == CV_8UC1 && key_mask.size() == frames[0].size(),
           "the key mask must be a single-channel image of the working frames' size");
   require(cv::countNonZero(key_mask) > 0,
@@ -526,13 +534,14 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
   j["working_size"] = o.working_size;
   j["flow"] = {o.flow.method, o.flow.dis_preset, o.flow.fb_alpha, o.flow.fb_beta};
   j["box_method"] = {o.box_method, o.box_iterations, o.box_background_components, o.box_seed,
-                     o.box_motion_weight, o.box_smoothness, o.box_background_bands, o.box_restarts};
+                     o.box_motion_weight, o.box_smoothness, o.box_background_bands, o.box_restarts,
+                     o.box_background_weight};
   j["method"] = o.method;
   j["knobs"] = {o.window, o.colour_components, o.colour_weight, o.global_weight, o.motion_weight,
                 o.motion_outlier,
                 o.shape_gain, o.smoothness, o.keyframe_weight, o.background_ring, o.reach,
                 o.min_piece, o.max_area_change, o.band, o.sigma_min, o.confidence_cutoff,
-                o.flow_consistency, o.motion_stray, o.window_anchor};
+                o.flow_consistency, o.motion_stray, o.window_anchor, o.background_weight};
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
                   o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
   j["round_trip"] = {o.round_trip, o.round_trip_overlap};

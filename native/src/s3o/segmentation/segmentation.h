@@ -7,14 +7,17 @@
 //    least like its surroundings, with motion against the background as a second cue;
 //    restarted from several k-means seeds, the result that moves most kept; then carried
 //    some frames away and back by step 2, the mask that returns kept instead when it
-//    moves more (clutter over the subject on the marked frame is shed once it moves clear).
+//    moves more (a subject split by a post on the marked frame comes back whole once it
+//    has passed it).
 // 2. Propagation frame by frame in both directions from the marked frame
 //    (segmentation/propagation.h): the neighbour's mask warped by the optical flow
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
-//    SnapCut), the marked frame's colour models, the motion cue, a contrast-sensitive graph
-//    cut, and a cap on how much the area may change per frame; a subject lost behind an
-//    occluder is searched for again around where it was last seen, and the part of a
-//    shrinking subject that came out on the far side of an occluder is added (recovery.h).
+//    SnapCut), the marked frame's colour models, the motion cue, background subtraction
+//    when the camera stands still (background_model.h; in step 1 too), a
+//    contrast-sensitive graph cut, and a cap on how much the area may change per frame; a
+//    subject lost behind an occluder is searched for again around where it was last seen,
+//    and the part of a shrinking subject that came out on the far side of an occluder is
+//    added (recovery.h).
 // The defaults are what measured best on DAVIS (see segmentation_davis_test.cc).
 //
 // Coordinates: continuous pixels, (0, 0) the top-left corner (footage/footage.h). The box
@@ -58,6 +61,7 @@ struct SegmentationOptions {
   int box_background_components = 8;  // Gaussians of the background's colour model
   double box_seed = 0.4;              // fraction of the box that seeds the subject model
   double box_motion_weight = 0.5;     // weight of motion against the background
+  double box_background_weight = 1.0;  // BoxSegmentationOptions::background_weight
   double box_smoothness = 20;         // graph-cut smoothness on the marked frame
   int box_background_bands = 8;      // BoxSegmentationOptions::background_bands
   int box_restarts = 8;              // BoxSegmentationOptions::restarts
@@ -75,6 +79,9 @@ struct SegmentationOptions {
                                // strays from the background's, so a drift onto background
                                // is seen as such
   double shape_gain = 1.0;     // on the calibrated shape prior ("fusion")
+  // Weight of background subtraction (background_model.h) when the camera stands still:
+  // a pixel far in colour from the frames' median is likelier subject. 0 = off.
+  double background_weight = 2.0;
   double smoothness = 2.0;     // graph-cut smoothness (GrabCut's gamma)
   double keyframe_weight = 0.5;  // of the marked frame's colour models against the last frame's
   double window_anchor = 0.3;  // LocalClassifierOptions::anchor: weight of the recent global

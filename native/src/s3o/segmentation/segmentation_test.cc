@@ -89,6 +89,23 @@ TEST(Segmentation, ARoundTripFindsThePartBeyondAPost) {
   EXPECT_EQ(cv::countNonZero(refused[0] != plain[0]), 0);
 }
 
+// A still camera and a subject in the background's own colours, the motion cues off (as
+// where the flow of fast dark legs fails): the colour models cannot tell subject from
+// background, background subtraction can.
+TEST(Segmentation, AStillCameraSubtractsTheBackground) {
+  const cv::Size size(320, 160);
+  const auto clip = testing::moving_subject(24, size, 3.0, -1, -2, /*pan=*/0, /*camouflage=*/true);
+  SegmentationOptions o = options_for(clip);
+  o.motion_weight = o.box_motion_weight = 0;
+  o.background_weight = o.box_background_weight = 0;
+  const double without = mean_iou(segment_video(clip.frames, size, o), clip.masks);
+  o.background_weight = SegmentationOptions().background_weight;
+  o.box_background_weight = SegmentationOptions().box_background_weight;
+  const double with = mean_iou(segment_video(clip.frames, size, o), clip.masks);
+  EXPECT_GT(with, 0.85);
+  EXPECT_GT(with, without + 0.05);
+}
+
 TEST(Segmentation, BoxOnAMiddleFrameGoesBothWays) {
   const auto clip = testing::moving_subject(11, cv::Size(240, 160));
   const SegmentationOptions o = options_for(clip, 5);
@@ -218,6 +235,10 @@ TEST(Segmentation, BadSettingsAreNamed) {
   o.box_x1 = o.box_y1 = 10;
   o.round_trip_overlap = 1.5;
   EXPECT_NE(input_error([&] { o.Check(); }).find("round trip's least overlap"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.background_weight = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("background subtraction weight"), std::string::npos);
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -291,6 +312,12 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.box_restarts = 1;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.background_weight = 0;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.box_background_weight = 0;
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.round_trip = 0;

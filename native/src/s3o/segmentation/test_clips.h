@@ -25,11 +25,13 @@ struct SyntheticClip {
 // a cool-coloured textured background panning left by one pixel a frame. On frames
 // `hidden_from` to `hidden_to` (inclusive; none by default) the subject is out of sight, as
 // if behind a background-coloured occluder: those frames show the background alone, their
-// true masks are empty.
+// true masks are empty. `pan`: pixels a frame the background pans left (0: a still camera).
+// `camouflage`: the subject's texture tinted as the background's, so colour tells nothing.
 inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.0,
-                                    int hidden_from = -1, int hidden_to = -2) {
+                                    int hidden_from = -1, int hidden_to = -2, int pan = 1,
+                                    bool camouflage = false) {
   SyntheticClip clip;
-  const cv::Mat wide = texture(cv::Size(size.width + frames + 16, size.height), 11);
+  const cv::Mat wide = texture(cv::Size(size.width + pan * frames + 16, size.height), 11);
   const cv::Mat skin = texture(cv::Size(size.width * 2, size.height * 2), 12);
   // Tints: the subject's texture warm (red-yellow), the background's cool (blue-green),
   // overlapping a little so colour alone is not enough.
@@ -38,8 +40,13 @@ inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.
   skin.convertTo(subject, CV_32FC3);
   cv::multiply(background, cv::Scalar(0.9, 0.8, 0.5), background);
   cv::add(background, cv::Scalar(40, 30, 10), background);
-  cv::multiply(subject, cv::Scalar(0.4, 0.7, 0.9), subject);
-  cv::add(subject, cv::Scalar(10, 40, 60), subject);
+  if (camouflage) {
+    cv::multiply(subject, cv::Scalar(0.9, 0.8, 0.5), subject);
+    cv::add(subject, cv::Scalar(40, 30, 10), subject);
+  } else {
+    cv::multiply(subject, cv::Scalar(0.4, 0.7, 0.9), subject);
+    cv::add(subject, cv::Scalar(10, 40, 60), subject);
+  }
   background.convertTo(background, CV_8UC3);
   subject.convertTo(subject, CV_8UC3);
   const double rx = size.width * 0.16, ry = size.height * 0.14;
@@ -60,7 +67,7 @@ inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.
                cv::FILLED, cv::LINE_8, shift);
     cv::ellipse(mask, P(c.x - rx * 1.1, c.y + ry * 0.2), S(rx * 0.45, ry * 0.22), 20, 0, 360, 255,
                 cv::FILLED, cv::LINE_8, shift);
-    cv::Mat frame = background(cv::Rect(t, 0, size.width, size.height)).clone();
+    cv::Mat frame = background(cv::Rect(pan * t, 0, size.width, size.height)).clone();
     if (t >= hidden_from && t <= hidden_to) mask.setTo(0);
     subject(cv::Rect(size.width / 2 - dx, size.height / 2 - dy, size.width, size.height)).copyTo(frame, mask);
     clip.frames.push_back(frame);
