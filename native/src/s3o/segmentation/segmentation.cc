@@ -258,13 +258,35 @@ std::vector<cv::Mat> propagate(const std::vector<cv::Mat>& frames, const Plan& p
   return masks;
 }
 
+// IoU of two masks (CV_8UC1); 0 when both are empty.
+double overlap(const cv::Mat& a, const cv::Mat& b) {
+  return cv::countNonZero(a & b) / std::max(1.0, static_cast<double>(cv::countNonZero(a | b)));
+}
+
+// The frames from `from` to `to` (inclusive, either way) and the plan for them.
+struct Leg {
+  std::vector<cv::Mat> frames;
+  Plan plan;
+};
+Leg leg_of(const std::vector<cv::Mat>& frames, const Plan& plan, int from, int to) {
+  Leg leg;
+  leg.plan = plan;
+  leg.plan.strokes.clear();
+  for (int u = from, step = to >= from ? 1 : -1;; u += step) {
+    leg.frames.push_back(frames[u]);
+    leg.plan.strokes.push_back(plan.strokes[u]);
+    if (u == to) break;
+  }
+  return leg;
+}
+
 // The marked frame's mask checked by a round trip: carried `round_trip` frames away (on,
-// or back when the footage ends first) and back again. A mask that took in clutter lying
-// over the subject on the marked frame (libby's dog behind a post: the post and the
-// ground between its legs) sheds it once the subject has moved clear, the windows having
-// learned its colours as background there, and comes back without it. But a round trip
-// may also lose parts the footage does not hold well (a shaded belly, dark trousers), so
-// the returned mask is taken only when it overlaps the box's by `round_trip_overlap` (the
+// or back when the footage ends first) and back again. A subject split by a post on the
+// marked frame loses its smaller side to the box segmentation (libby's dog, its tail),
+// and one the cut took clutter with comes back without it once it has moved clear, the
+// windows having learned the clutter's colours as background. But a round trip may also
+// lose parts the footage does not hold well (a shaded belly, dark trousers), so the
+// returned mask is taken only when it overlaps the box's by `round_trip_overlap` (the
 // same subject) and stands out more from the rest of the box in motion against the
 // background, the test that chose among the box segmentation's restarts.
 cv::Mat round_trip(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
@@ -274,24 +296,76 @@ cv::Mat round_trip(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
   int end = std::min(T - 1, k + o.round_trip);
   if (end == k) end = std::max(0, k - o.round_trip);
   if (o.round_trip == 0 || end == k || motion.empty()) return key;
-  // The frames from k to `end` and the plan for them; the way back is the same reversed.
-  std::vector<cv::Mat> path;
-  Plan sub = plan;
-  sub.strokes.clear();
-  for (int u = k, step = end > k ? 1 : -1;; u += step) {
-    path.push_back(frames[u]);
-    sub.strokes.push_back(plan.strokes[u]);
-    if (u == end) break;
-  }
-  const std::string to = "checking the marked frame's mask: to frame " + std::to_string(end);
-  const cv::Mat far = propagate(path, sub, 0, key, o, progress.sub(0, 0.5), 0, to).back();
-  std::reverse(path.begin(), path.end());
-  std::reverse(sub.strokes.begin(), sub.strokes.end());
-  const cv::Mat back = propagate(path, sub, 0, far, o, progress.sub(0.5, 1), 0,
+  const Leg on = leg_of(frames, plan, k, end), back = leg_of(frames, plan, end, k);
+  const cv::Mat far = propagate(on.frames, on.plan, 0, key, o, progress.sub(0, 0.5), 0,
+                                "checking the marked frame's mask: to frame " + std::to_string(end)).back();
+  const cv::Mat home = propagate(back.frames, back.plan, 0, far, o, progress.sub(0.5, 1), 0,
                                  "checking the marked frame's mask: back to frame " + std::to_string(k)).back();
-  const double overlap = cv::countNonZero(back & key) / std::max(1.0, static_cast<double>(cv::countNonZero(back | key)));
-  if (overlap < o.round_trip_overlap) return key;
-  return most_moving({key, back}, motion, plan.box) == 1 ? back : key;
+  if (overlap(home, key) < o.round_trip_overlap) return key;
+  return most_moving({key, home}, motion, plan.box) == 1 ? home : key;
+}
+
+// A second pass from the far end of the footage: propagation grows a mask badly where
+// the subject shows more of itself than on the marked frame (dog turning, its flank
+// coming into view, is left with the half it showed), but shrinks it well. So the far
+// end is segmented afresh, in the box of its propagated mask grown by `second_pass_grow`
+// of its size, carried back to the marked frame, and on every frame where the two masks
+// overlap by `second_pass_overlap` (the same subject) the second pass's is kept when its
+// subject moves more against the rest of their box by `second_pass_margin` (the test of
+// the marked frame's restarts, made on every frame, so with a margin against its noise).
+void second_pass(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
+                 const SegmentationOptions& o, const BoxSegmentationOptions& b,
+                 std::vector<cv::Mat>* masks, const Progress& progress) {
+  const int T = static_cast<int>(frames.size());
+  const int e = k > T - 1 - k ? 0 : T - 1;
+  const cv::Mat& far = (*masks)[e];
+  if (std::abs(e - k) < 2 || cv::countNonZero(far) == 0) return;
+  const cv::Rect r = cv::boundingRect(far);
+  const int gx = static_cast<int>(std::lround(o.second_pass_grow * r.width));
+  const int gy = static_cast<int>(std::lround(o.second_pass_grow * r.height));
+  const cv::Rect box = cv::Rect(r.x - gx, r.y - gy, r.width + 2 * gx, r.height + 2 * gy) &
+                       cv::Rect(0, 0, frames[0].cols, frames[0].rows);
+  progress.report(kPhase, 0, "a second pass from frame " + std::to_string(e) + ": segmenting it afresh");
+  cv::Mat start = segment_box(frames, e, box, plan.strokes[e], b, progress, plan.background);
+  if (overlap(start, far) < o.second_pass_overlap) return;
+  if (o.round_trip > 0) {
+    Plan at_e = plan;
+    at_e.box = box;
+    start = round_trip(frames, at_e, e, start, o, box_motion(frames, e, box, b, progress),
+                       progress.sub(0.05, 0.15));
+  }
+  const Leg leg = leg_of(frames, plan, e, k);
+  const auto back = propagate(leg.frames, leg.plan, 0, start, o, progress.sub(0.15, 0.8), 0,
+                              "a second pass from frame " + std::to_string(e));
+  // Judge every frame but the marked one, in parallel (each writes its own slot).
+  const int n = std::abs(e - k), step = k > e ? 1 : -1;
+  std::vector<char> take(n, 0);
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      try {
+        progress.check();
+        const cv::Mat& f = (*masks)[e + step * i];
+        const cv::Mat& g = back[i];
+        if (cv::countNonZero(f) == 0 || cv::countNonZero(g) == 0 || overlap(f, g) < o.second_pass_overlap)
+          continue;
+        const cv::Rect u = cv::boundingRect(f | g);
+        const cv::Mat motion = box_motion(frames, e + step * i, u, b);
+        take[i] = !motion.empty() &&
+                  motion_contrast(motion, g, u) > motion_contrast(motion, f, u) + o.second_pass_margin;
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    }
+  });
+  if (error) std::rethrow_exception(error);
+  int taken = 0;
+  for (int i = 0; i < n; ++i)
+    if (take[i]) (*masks)[e + step * i] = back[i], ++taken;
+  progress.report(kPhase, 1, "a second pass from frame " + std::to_string(e) + ": kept on " +
+                                 std::to_string(taken) + " of " + std::to_string(n) + " frames");
 }
 
 }  // namespace
@@ -365,6 +439,12 @@ void SegmentationOptions::Check() const {
           "the round trip must be between 0 (off) and 1000 frames, not " + std::to_string(round_trip));
   require(round_trip_overlap >= 0 && round_trip_overlap <= 1,
           "the round trip's least overlap with the box's mask must be in [0, 1]");
+  require(second_pass_grow >= 0 && second_pass_grow <= 2 && std::isfinite(second_pass_grow),
+          "the second pass's growth of the far end's box must be in [0, 2] of its size");
+  require(second_pass_margin >= 0 && std::isfinite(second_pass_margin),
+          "the second pass's margin of motion contrast must not be negative");
+  require(second_pass_overlap >= 0 && second_pass_overlap <= 1,
+          "the second pass's least overlap with the first pass's masks must be in [0, 1]");
   weight(shape_gain, "shape gain");
   weight(background_weight, "background subtraction weight");
   weight(box_background_weight, "box background subtraction weight");
@@ -446,7 +526,13 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
     key = round_trip(frames, plan, k, key, o, box_motion(frames, k, plan.box, b, progress),
                      progress.sub(0.05, 0.15));
   }
-  return propagate(frames, plan, k, key, o, progress, o.round_trip > 0 ? 0.15 : 0.05);
+  // Progress: the marked frame to 0.05 (0.15 with the round trip), the propagation to 1
+  // (to 0.6 with the second pass).
+  const double end = o.second_pass ? 0.6 : 1.0;
+  std::vector<cv::Mat> masks = propagate(frames, plan, k, key, o, progress.sub(0, end),
+                                         (o.round_trip > 0 ? 0.15 : 0.05) / end);
+  if (o.second_pass) second_pass(frames, plan, k, o, b, &masks, progress.sub(end, 1));
+  return masks;
 }
 
 std::vector<cv::Mat> propagate_masks(const std::vector<cv::Mat>& frames, cv::Size original_size,
@@ -545,6 +631,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
                   o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
   j["round_trip"] = {o.round_trip, o.round_trip_overlap};
+  j["second_pass"] = {o.second_pass, o.second_pass_grow, o.second_pass_overlap, o.second_pass_margin};
   j["seed"] = o.seed;
   return j.dump();
 }

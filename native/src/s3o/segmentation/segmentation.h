@@ -18,6 +18,10 @@
 //    subject lost behind an occluder is searched for again around where it was last seen,
 //    and the part of a shrinking subject that came out on the far side of an occluder is
 //    added (recovery.h).
+// 3. A second pass from the far end of the footage: that frame segmented afresh as in step
+//    1, in the box of its propagated mask, carried back by step 2; on each frame where the
+//    two passes overlap, the mask whose subject moves more is kept (propagation grows a
+//    mask badly where the subject shows more of itself, but shrinks one well).
 // The defaults are what measured best on DAVIS (see segmentation_davis_test.cc).
 //
 // Coordinates: continuous pixels, (0, 0) the top-left corner (footage/footage.h). The box
@@ -125,6 +129,16 @@ struct SegmentationOptions {
   // box (box_segmentation.h most_moving). 0 = off.
   int round_trip = 15;
   double round_trip_overlap = 0.5;
+  // A second pass from the far end of the footage (segmentation.cc second_pass): that
+  // frame segmented afresh in the box of its propagated mask grown by `second_pass_grow`
+  // of its size each side, carried back to the marked frame, and on each frame where the
+  // two overlap by `second_pass_overlap` (IoU), its mask kept when its subject moves more
+  // against the rest of their box by `second_pass_margin` (box_segmentation.h
+  // motion_contrast).
+  bool second_pass = true;
+  double second_pass_grow = 0.2;
+  double second_pass_overlap = 0.5;
+  double second_pass_margin = 0.1;
   uint64_t seed = 0;  // of the k-means in every colour model
 
   // Throws InputError naming the setting: a box that covers nothing (zero area or

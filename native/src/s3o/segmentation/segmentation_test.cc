@@ -106,6 +106,30 @@ TEST(Segmentation, AStillCameraSubtractsTheBackground) {
   EXPECT_GT(with, without + 0.05);
 }
 
+// A subject that shows more of itself as it goes (it grows by half), in the background's
+// colours: propagation from the first frame lags behind its growth, but shrinks the mask
+// of the last frame well. The second pass, from the last frame segmented afresh, gives the
+// later frames back.
+TEST(Segmentation, ASecondPassFromTheFarEndFollowsASubjectThatGrows) {
+  const cv::Size size(240, 160);
+  const auto clip = testing::moving_subject(16, size, 1.0, -1, -2, 1, /*camouflage=*/true, /*grow=*/0.5);
+  SegmentationOptions o = options_for(clip);
+  o.second_pass = false;
+  const auto one = segment_video(clip.frames, size, o);
+  o.second_pass = true;
+  const auto two = segment_video(clip.frames, size, o);
+  EXPECT_LT(testing::iou(one.back(), clip.masks.back()), 0.9);
+  EXPECT_GT(testing::iou(two.back(), clip.masks.back()), 0.95);
+  EXPECT_GT(mean_iou(two, clip.masks), mean_iou(one, clip.masks) + 0.03);
+  // The marked frame's mask is the first pass's.
+  EXPECT_EQ(cv::countNonZero(two[0] != one[0]), 0);
+  // Masks that overlap by less than second_pass_overlap are not the same subject: with
+  // an overlap of 1 no frame takes the second pass's.
+  o.second_pass_overlap = 1;
+  const auto strict = segment_video(clip.frames, size, o);
+  for (size_t t = 0; t < one.size(); ++t) EXPECT_EQ(cv::countNonZero(strict[t] != one[t]), 0) << "frame " << t;
+}
+
 TEST(Segmentation, BoxOnAMiddleFrameGoesBothWays) {
   const auto clip = testing::moving_subject(11, cv::Size(240, 160));
   const SegmentationOptions o = options_for(clip, 5);
@@ -239,6 +263,14 @@ TEST(Segmentation, BadSettingsAreNamed) {
   o.box_x1 = o.box_y1 = 10;
   o.background_weight = -1;
   EXPECT_NE(input_error([&] { o.Check(); }).find("background subtraction weight"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.second_pass_grow = -0.1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("second pass's growth"), std::string::npos);
+  o = SegmentationOptions();
+  o.box_x1 = o.box_y1 = 10;
+  o.second_pass_margin = -1;
+  EXPECT_NE(input_error([&] { o.Check(); }).find("second pass's margin"), std::string::npos);
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -318,6 +350,12 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.box_background_weight = 0;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.second_pass = false;
+  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  b = a;
+  b.second_pass_margin = 0.3;
   EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
   b = a;
   b.round_trip = 0;

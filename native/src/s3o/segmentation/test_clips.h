@@ -27,9 +27,11 @@ struct SyntheticClip {
 // if behind a background-coloured occluder: those frames show the background alone, their
 // true masks are empty. `pan`: pixels a frame the background pans left (0: a still camera).
 // `camouflage`: the subject's texture tinted as the background's, so colour tells nothing.
+// `grow`: the subject's outline grows by this fraction of its size by the last frame (it
+// comes nearer, or shows more of itself), new parts of its texture coming into view.
 inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.0,
                                     int hidden_from = -1, int hidden_to = -2, int pan = 1,
-                                    bool camouflage = false) {
+                                    bool camouflage = false, double grow = 0) {
   SyntheticClip clip;
   const cv::Mat wide = texture(cv::Size(size.width + pan * frames + 16, size.height), 11);
   const cv::Mat skin = texture(cv::Size(size.width * 2, size.height * 2), 12);
@@ -49,8 +51,9 @@ inline SyntheticClip moving_subject(int frames, cv::Size size, double speed = 2.
   }
   background.convertTo(background, CV_8UC3);
   subject.convertTo(subject, CV_8UC3);
-  const double rx = size.width * 0.16, ry = size.height * 0.14;
   for (int t = 0; t < frames; ++t) {
+    const double scale = 1 + grow * t / std::max(1, frames - 1);
+    const double rx = size.width * 0.16 * scale, ry = size.height * 0.14 * scale;
     // Whole-pixel motion, so the subject's texture moves exactly with its outline.
     const int dx = static_cast<int>(std::lround(speed * t)), dy = t / 2;
     const cv::Point2d c(size.width * 0.3 + dx, size.height * 0.4 + dy);
