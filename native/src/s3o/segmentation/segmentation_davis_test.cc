@@ -17,27 +17,49 @@
 
 namespace s3o {
 
+namespace {
+
+// The first `frames` frames of a DAVIS clip at the working size, their true masks there
+// (CV_8UC1 0/255) and the box, in original pixels, of the first frame's true mask.
+struct DavisStart {
+  FrameSequence seq;
+  std::vector<cv::Mat> truth;
+  cv::Rect box;
+};
+
+DavisStart davis_start(const std::string& clip, int frames) {
+  DavisStart d;
+  d.seq = read_frames(clip + "/frames", 480);
+  d.seq.frames.resize(frames);
+  const auto files = list_files(clip + "/masks");
+  for (int t = 0; t < frames; ++t) {
+    const cv::Mat m = cv::imread(files[t], cv::IMREAD_GRAYSCALE) > 0;
+    if (t == 0) d.box = cv::boundingRect(m);
+    cv::Mat small;
+    cv::resize(m, small, d.seq.working_size, 0, 0, cv::INTER_AREA);
+    d.truth.push_back(small > 127);
+  }
+  return d;
+}
+
+SegmentationOptions box_options(const cv::Rect& r) {
+  SegmentationOptions o;
+  o.box_x0 = r.x, o.box_y0 = r.y, o.box_x1 = r.x + r.width, o.box_y1 = r.y + r.height;
+  return o;
+}
+
+}  // namespace
+
 TEST(SegmentationDavis, DogFromTheFirstFramesBox) {
   const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/dog";
   if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
   constexpr int kFrames = 12;
-  FrameSequence seq = read_frames(clip + "/frames", 480);
-  seq.frames.resize(kFrames);
-  const auto files = list_files(clip + "/masks");
-  std::vector<cv::Mat> truth;
-  for (int t = 0; t < kFrames; ++t) {
-    cv::Mat m = cv::imread(files[t], cv::IMREAD_GRAYSCALE) > 0, small;
-    cv::resize(m, small, seq.working_size, 0, 0, cv::INTER_AREA);
-    truth.push_back(small > 127);
-  }
-  const cv::Rect r = cv::boundingRect(cv::imread(files[0], cv::IMREAD_GRAYSCALE) > 0);
-  SegmentationOptions o;
-  o.box_x0 = r.x, o.box_y0 = r.y, o.box_x1 = r.x + r.width, o.box_y1 = r.y + r.height;
-  const auto masks = segment_video(seq.frames, seq.original_size, o);
+  const DavisStart d = davis_start(clip, kFrames);
+  const auto masks = segment_video(d.seq.frames, d.seq.original_size, box_options(d.box));
   double sum = 0;
-  for (int t = 0; t < kFrames; ++t) sum += testing::iou(masks[t], truth[t]);
+  for (int t = 0; t < kFrames; ++t) sum += testing::iou(masks[t], d.truth[t]);
   EXPECT_GT(sum / kFrames, 0.75);
-  EXPECT_GT(testing::iou(masks[0], truth[0]), 0.8);
+  EXPECT_GT(testing::iou(masks[0], d.truth[0]), 0.8);
 }
 
 // libby's first frame: a post crosses the dog, and the box's segmentation takes in the
@@ -46,18 +68,12 @@ TEST(SegmentationDavis, DogFromTheFirstFramesBox) {
 TEST(SegmentationDavis, LibbysMarkedFrameCheckedByARoundTrip) {
   const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/libby";
   if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
-  FrameSequence seq = read_frames(clip + "/frames", 480);
-  seq.frames.resize(16);
-  const cv::Mat full = cv::imread(list_files(clip + "/masks")[0], cv::IMREAD_GRAYSCALE) > 0;
-  cv::Mat small;
-  cv::resize(full, small, seq.working_size, 0, 0, cv::INTER_AREA);
-  const cv::Rect r = cv::boundingRect(full);
-  SegmentationOptions o;
-  o.box_x0 = r.x, o.box_y0 = r.y, o.box_x1 = r.x + r.width, o.box_y1 = r.y + r.height;
+  const DavisStart d = davis_start(clip, 16);
+  SegmentationOptions o = box_options(d.box);
   o.round_trip = 0;
-  const double plain = testing::iou(segment_video(seq.frames, seq.original_size, o)[0], small > 127);
+  const double plain = testing::iou(segment_video(d.seq.frames, d.seq.original_size, o)[0], d.truth[0]);
   o.round_trip = SegmentationOptions().round_trip;
-  const double checked = testing::iou(segment_video(seq.frames, seq.original_size, o)[0], small > 127);
+  const double checked = testing::iou(segment_video(d.seq.frames, d.seq.original_size, o)[0], d.truth[0]);
   EXPECT_LT(plain, 0.75);
   EXPECT_GT(checked, 0.8);
 }
@@ -68,13 +84,10 @@ TEST(SegmentationDavis, LibbysMarkedFrameCheckedByARoundTrip) {
 TEST(SegmentationDavis, BreakdanceMarkedFrameFromEverySeed) {
   const std::string clip = std::string(S3O_SHARED_DATA) + "/davis/breakdance";
   if (!is_directory(clip + "/frames")) GTEST_SKIP() << "no DAVIS data at " << clip;
-  FrameSequence seq = read_frames(clip + "/frames", 480);
-  seq.frames.resize(2);
-  const cv::Mat full = cv::imread(list_files(clip + "/masks")[0], cv::IMREAD_GRAYSCALE) > 0;
-  cv::Mat small;
-  cv::resize(full, small, seq.working_size, 0, 0, cv::INTER_AREA);
-  const cv::Mat truth = small > 127;
-  const cv::Rect r = cv::boundingRect(full);
+  const DavisStart d = davis_start(clip, 2);
+  const FrameSequence& seq = d.seq;
+  const cv::Mat& truth = d.truth[0];
+  const cv::Rect r = d.box;
   const double s = seq.scale;
   const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::floor(r.x * s)), static_cast<int>(std::floor(r.y * s))),
                                 cv::Point(static_cast<int>(std::ceil(r.br().x * s)), static_cast<int>(std::ceil(r.br().y * s)))) &

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -231,46 +232,26 @@ TEST(Segmentation, BoxOnAFrameThatDoesNotExist) {
 }
 
 TEST(Segmentation, BadSettingsAreNamed) {
-  SegmentationOptions o;
-  o.box_x1 = o.box_y1 = 10;
-  o.method = "magic";
-  EXPECT_NE(input_error([&] { o.Check(); }).find("method 'magic'"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.max_area_change = -1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("area change"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.box_background_bands = -1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("background bands"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.box_restarts = 0;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("box restarts"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.window_anchor = 1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("window anchor"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.round_trip = -1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("round trip must be"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.round_trip_overlap = 1.5;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("round trip's least overlap"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.background_weight = -1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("background subtraction weight"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.second_pass_grow = -0.1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("second pass's growth"), std::string::npos);
-  o = SegmentationOptions();
-  o.box_x1 = o.box_y1 = 10;
-  o.second_pass_margin = -1;
-  EXPECT_NE(input_error([&] { o.Check(); }).find("second pass's margin"), std::string::npos);
+  // Each bad setting, and the words of the error that names it.
+  using Spoil = std::function<void(SegmentationOptions&)>;
+  const std::vector<std::pair<Spoil, std::string>> cases = {
+      {[](SegmentationOptions& o) { o.method = "magic"; }, "method 'magic'"},
+      {[](SegmentationOptions& o) { o.max_area_change = -1; }, "area change"},
+      {[](SegmentationOptions& o) { o.box_background_bands = -1; }, "background bands"},
+      {[](SegmentationOptions& o) { o.box_restarts = 0; }, "box restarts"},
+      {[](SegmentationOptions& o) { o.window_anchor = 1; }, "window anchor"},
+      {[](SegmentationOptions& o) { o.round_trip = -1; }, "round trip must be"},
+      {[](SegmentationOptions& o) { o.round_trip_overlap = 1.5; }, "round trip's least overlap"},
+      {[](SegmentationOptions& o) { o.background_weight = -1; }, "background subtraction weight"},
+      {[](SegmentationOptions& o) { o.second_pass_grow = -0.1; }, "second pass's growth"},
+      {[](SegmentationOptions& o) { o.second_pass_margin = -1; }, "second pass's margin"},
+  };
+  for (const auto& [spoil, words] : cases) {
+    SegmentationOptions o;
+    o.box_x1 = o.box_y1 = 10;
+    spoil(o);
+    EXPECT_NE(input_error([&] { o.Check(); }).find(words), std::string::npos) << words;
+  }
 }
 
 TEST(Segmentation, ReportsProgressAndCancels) {
@@ -329,40 +310,27 @@ TEST(Segmentation, MaskFolderFromFootageServesAsMasks) {
 TEST(Segmentation, FingerprintFollowsTheSettings) {
   SegmentationOptions a;
   a.box_x1 = a.box_y1 = 10;
-  SegmentationOptions b = a;
-  EXPECT_EQ(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b.box_frame = 1;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.smoothness = 3;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.box_background_bands = 0;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.window_anchor = 0;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.box_restarts = 1;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.background_weight = 0;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.box_background_weight = 0;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.second_pass = false;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.second_pass_margin = 0.3;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.round_trip = 0;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
-  b = a;
-  b.round_trip_overlap = 0.7;
-  EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b));
+  EXPECT_EQ(segmentation_fingerprint(a), segmentation_fingerprint(SegmentationOptions(a)));
+  // Each setting changed alone changes the fingerprint.
+  using Change = std::function<void(SegmentationOptions&)>;
+  const std::vector<std::pair<Change, std::string>> changes = {
+      {[](SegmentationOptions& o) { o.box_frame = 1; }, "box_frame"},
+      {[](SegmentationOptions& o) { o.smoothness = 3; }, "smoothness"},
+      {[](SegmentationOptions& o) { o.box_background_bands = 0; }, "box_background_bands"},
+      {[](SegmentationOptions& o) { o.window_anchor = 0; }, "window_anchor"},
+      {[](SegmentationOptions& o) { o.box_restarts = 1; }, "box_restarts"},
+      {[](SegmentationOptions& o) { o.background_weight = 0; }, "background_weight"},
+      {[](SegmentationOptions& o) { o.box_background_weight = 0; }, "box_background_weight"},
+      {[](SegmentationOptions& o) { o.second_pass = false; }, "second_pass"},
+      {[](SegmentationOptions& o) { o.second_pass_margin = 0.3; }, "second_pass_margin"},
+      {[](SegmentationOptions& o) { o.round_trip = 0; }, "round_trip"},
+      {[](SegmentationOptions& o) { o.round_trip_overlap = 0.7; }, "round_trip_overlap"},
+  };
+  for (const auto& [change, name] : changes) {
+    SegmentationOptions b = a;
+    change(b);
+    EXPECT_NE(segmentation_fingerprint(a), segmentation_fingerprint(b)) << name;
+  }
 }
 
 }  // namespace s3o
