@@ -531,7 +531,10 @@ std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size 
   const double end = o.second_pass ? 0.6 : 1.0;
   std::vector<cv::Mat> masks = propagate(frames, plan, k, key, o, progress.sub(0, end),
                                          (o.round_trip > 0 ? 0.15 : 0.05) / end);
-  if (o.second_pass) second_pass(frames, plan, k, o, b, &masks, progress.sub(end, 1));
+  if (o.second_pass) {
+    second_pass(frames, plan, k, o, b, &masks, progress.sub(end, 1));
+    progress.report(kPhase, 1, "segmented " + std::to_string(masks.size()) + " frames");
+  }
   return masks;
 }
 

@@ -265,6 +265,18 @@ TEST(Segmentation, ReportsProgressAndCancels) {
   }, std::make_shared<CancelToken>());
   segment_video(clip.frames, clip.frames[0].size(), o, progress);
   ASSERT_GE(fractions.size(), clip.frames.size());
+  // Without a second pass, or with one that finds nothing to take, progress still ends at 1.
+  for (const bool second : {false, true}) {
+    SegmentationOptions p = o;
+    p.second_pass = second;
+    p.second_pass_overlap = 1;
+    std::vector<double> f;
+    segment_video(clip.frames, clip.frames[0].size(), p,
+                  Progress([&](const std::string&, double x, const std::string&) { f.push_back(x); },
+                           std::make_shared<CancelToken>()));
+    ASSERT_FALSE(f.empty());
+    EXPECT_DOUBLE_EQ(f.back(), 1.0) << "second pass " << second;
+  }
   for (const auto& p : phases) EXPECT_EQ(p, "masks");
   EXPECT_DOUBLE_EQ(fractions.back(), 1.0);
   for (size_t i = 1; i < fractions.size(); ++i) EXPECT_GE(fractions[i], fractions[i - 1] - 1e-9);
