@@ -118,4 +118,11 @@ cv::Mat background_log_odds(const cv::Mat& image, const BackgroundModel& backgro
   return out;
 }
 
+bool sees_subject(const BackgroundModel& background, const cv::Mat& image, const cv::Rect& box,
+                  double fraction) {
+  if (background.empty() || box.area() == 0) return false;
+  const cv::Mat cue = background_log_odds(image, background, box);
+  return cv::countNonZero(cue > 0) >= fraction * box.area();
+}
+
 }  // namespace s3o

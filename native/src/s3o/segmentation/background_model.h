@@ -45,4 +45,12 @@ BackgroundModel still_background(const std::vector<cv::Mat>& frames, const FlowO
 // subject may wear the background's colours.
 cv::Mat background_log_odds(const cv::Mat& image, const BackgroundModel& background, const cv::Rect& roi);
 
+// Whether the model sees the subject the user marked: at least `fraction` of the pixels
+// of `box` on `image` (its frame) stand out from the background (log-odds > 0). A subject
+// that moves little over the footage is itself in the median, and the cue would call it
+// background. (DAVIS breakdance: 0.33 to 0.44 of the dancer's box on frames 0, 40 and 83;
+// a disc moving 3 pixels a frame for 5 frames: 0.01.)
+bool sees_subject(const BackgroundModel& background, const cv::Mat& image, const cv::Rect& box,
+                  double fraction = 0.2);
+
 }  // namespace s3o

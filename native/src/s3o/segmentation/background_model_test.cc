@@ -49,6 +49,19 @@ TEST(BackgroundModel, AStillCameraGivesTheBackgroundAndTheSubject) {
   const cv::Rect roi(40, 20, 100, 80);
   const cv::Mat part = background_log_odds(clip.frames[t], model, roi);
   EXPECT_EQ(cv::countNonZero(cv::abs(part - cue(roi)) > 1e-6f), 0);
+  // The model sees the subject in its box.
+  EXPECT_TRUE(sees_subject(model, clip.frames[t], cv::boundingRect(clip.masks[t])));
+}
+
+// A subject that hardly moves over the footage is in the median itself: the camera
+// stands still, but the model does not see the subject and is not to be used.
+TEST(BackgroundModel, ASubjectThatStaysIsNotSeen) {
+  const cv::Size size(240, 160);
+  const auto clip = testing::moving_subject(5, size, 1.0, -1, -2, /*pan=*/0, /*camouflage=*/true);
+  const BackgroundModel model = still_background(clip.frames, FlowOptions(), {});
+  ASSERT_FALSE(model.empty());
+  EXPECT_FALSE(sees_subject(model, clip.frames[2], cv::boundingRect(clip.masks[2])));
+  EXPECT_FALSE(sees_subject(BackgroundModel(), clip.frames[2], cv::boundingRect(clip.masks[2])));
 }
 
 // A camera that pans (a pixel a frame): the median means nothing, and there is no model.

@@ -75,7 +75,7 @@ struct Plan {
   double scale = 1;
   cv::Rect box;                  // working pixels, inside the frame
   std::vector<cv::Mat> strokes;  // per frame: stroke_map or empty
-  BackgroundModel background;    // the still camera's background, or empty
+  BackgroundModel background;    // the still camera's background when it sees the subject, or empty
 };
 
 Plan make_plan(const std::vector<cv::Mat>& frames, cv::Size original_size,
@@ -499,8 +499,9 @@ SegmentationOptions box_segmentation_options(const std::vector<double>& box, int
 
 std::vector<cv::Mat> segment_video(const std::vector<cv::Mat>& frames, cv::Size original_size,
                                    const SegmentationOptions& o, const Progress& progress) {
-  const Plan plan = make_plan(frames, original_size, o, progress);
+  Plan plan = make_plan(frames, original_size, o, progress);
   const int k = o.box_frame;
+  if (!sees_subject(plan.background, frames[k], plan.box)) plan.background = {};
   progress.report(kPhase, 0, "segmenting the marked frame " + std::to_string(k));
   BoxSegmentationOptions b;
   b.method = o.box_method;
@@ -547,11 +548,13 @@ std::vector<cv::Mat> propagate_masks(const std::vector<cv::Mat>& frames, cv::Siz
   o.box_x1 = original_size.width;
   o.box_y1 = original_size.height;
   o.box_frame = key_frame;
-  const Plan plan = make_plan(frames, original_size, o, progress);
+  Plan plan = make_plan(frames, original_size, o, progress);
   require(key_mask.type() == CV_8UC1 && key_mask.size() == frames[0].size(),
           "the key mask must be a single-channel image of the working frames' size");
   require(cv::countNonZero(key_mask) > 0,
           "the key mask of frame " + std::to_string(key_frame) + " is empty");
+  if (!sees_subject(plan.background, frames[key_frame], cv::boundingRect(key_mask)))
+    plan.background = {};
   return propagate(frames, plan, key_frame, key_mask, o, progress, 0);
 }
 
