@@ -9,8 +9,9 @@ namespace s3o {
 
 namespace {
 
-// A pixel's noise in units of its spread: twice the median distance (measured on DAVIS
-// breakdance: 3 lost the dancer's legs against the crowd, 1.5 took in swaying people).
+// A pixel's noise in units of its spread: twice the median distance, what measured best on
+// DAVIS breakdance (more loses the dancer's dark legs against the crowd, less takes in
+// the swaying people).
 constexpr float kSpread = 2.f;
 
 // The median flow magnitude (pixels) from `a` to `b`.
@@ -42,6 +43,27 @@ cv::Mat lab_distance(const cv::Mat& a, const cv::Mat& b) {
   return sum;
 }
 
+// Per pixel and channel, the median of `images` (one size and type, T of uchar or float
+// channels).
+template <typename T>
+cv::Mat pixel_median(const std::vector<cv::Mat>& images) {
+  const int n = static_cast<int>(images.size());
+  cv::Mat out(images[0].size(), images[0].type());
+  const int width = out.cols * out.channels();
+  cv::parallel_for_(cv::Range(0, out.rows), [&](const cv::Range& rows) {
+    std::vector<T> v(n);
+    for (int y = rows.start; y < rows.end; ++y) {
+      T* o = out.ptr<T>(y);
+      for (int x = 0; x < width; ++x) {
+        for (int i = 0; i < n; ++i) v[i] = images[i].ptr<T>(y)[x];
+        std::nth_element(v.begin(), v.begin() + n / 2, v.end());
+        o[x] = v[n / 2];
+      }
+    }
+  });
+  return out;
+}
+
 }  // namespace
 
 BackgroundModel still_background(const std::vector<cv::Mat>& frames, const FlowOptions& flow,
@@ -56,39 +78,17 @@ BackgroundModel still_background(const std::vector<cv::Mat>& frames, const FlowO
     if (median_motion(frames[a], frames[b], flow) > o.still_motion) return {};
   }
   const int n = std::max(3, std::min(T, o.samples));
-  std::vector<int> pick(n);
-  for (int i = 0; i < n; ++i) pick[i] = static_cast<int>(std::lround(i * (T - 1.0) / (n - 1)));
+  std::vector<cv::Mat> picked(n);
+  for (int i = 0; i < n; ++i) picked[i] = frames[static_cast<int>(std::lround(i * (T - 1.0) / (n - 1)))];
   BackgroundModel model;
-  model.image.create(size, CV_8UC3);
-  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-    std::vector<uchar> v(n);
-    for (int y = rows.start; y < rows.end; ++y) {
-      uchar* out = model.image.ptr<uchar>(y);
-      for (int x = 0; x < size.width * 3; ++x) {
-        for (int i = 0; i < n; ++i) v[i] = frames[pick[i]].ptr<uchar>(y)[x];
-        std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-        out[x] = v[n / 2];
-      }
-    }
-  });
+  model.image = pixel_median<uchar>(picked);
+  model.lab = lab(model.image);
   progress.check();
   std::vector<cv::Mat> distances(n);
-  const cv::Mat b = lab(model.image);
   cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) distances[i] = lab_distance(lab(frames[pick[i]]), b);
+    for (int i = r.start; i < r.end; ++i) distances[i] = lab_distance(lab(picked[i]), model.lab);
   });
-  model.spread.create(size, CV_32F);
-  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-    std::vector<float> v(n);
-    for (int y = rows.start; y < rows.end; ++y) {
-      float* out = model.spread.ptr<float>(y);
-      for (int x = 0; x < size.width; ++x) {
-        for (int i = 0; i < n; ++i) v[i] = distances[i].ptr<float>(y)[x];
-        std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-        out[x] = v[n / 2];
-      }
-    }
-  });
+  model.spread = pixel_median<float>(distances);
   progress.check();
   return model;
 }
@@ -96,7 +96,7 @@ BackgroundModel still_background(const std::vector<cv::Mat>& frames, const FlowO
 cv::Mat background_log_odds(const cv::Mat& image, const BackgroundModel& background, const cv::Rect& roi) {
   CV_Assert(image.type() == CV_8UC3 && !background.empty() && image.size() == background.image.size());
   CV_Assert((roi & cv::Rect(0, 0, image.cols, image.rows)) == roi);
-  const cv::Mat distance = lab_distance(lab(image), lab(background.image));
+  const cv::Mat distance = lab_distance(lab(image), background.lab);
   std::vector<float> sample;
   sample.reserve(image.total() / 4 + 1);
   for (int y = 0; y < image.rows; y += 2) {

@@ -26,6 +26,7 @@ struct BackgroundModelOptions {
 // The background of footage from a still camera.
 struct BackgroundModel {
   cv::Mat image;   // CV_8UC3: the per-pixel median of the frames
+  cv::Mat lab;     // CV_32FC3: `image` in CIELAB, made once for every frame's cue
   cv::Mat spread;  // CV_32F: per pixel, the median CIELAB distance of the frames from it
                    // (a crowd that sways, leaves in the wind: large; a wall: small)
   bool empty() const { return image.empty(); }
@@ -48,8 +49,7 @@ cv::Mat background_log_odds(const cv::Mat& image, const BackgroundModel& backgro
 // Whether the model sees the subject the user marked: at least `fraction` of the pixels
 // of `box` on `image` (its frame) stand out from the background (log-odds > 0). A subject
 // that moves little over the footage is itself in the median, and the cue would call it
-// background. (DAVIS breakdance: 0.33 to 0.44 of the dancer's box on frames 0, 40 and 83;
-// a disc moving 3 pixels a frame for 5 frames: 0.01.)
+// background (tests/native's five-frame disc; BackgroundModel.ASubjectThatStaysIsNotSeen).
 bool sees_subject(const BackgroundModel& background, const cv::Mat& image, const cv::Rect& box,
                   double fraction = 0.2);
 
