@@ -157,6 +157,7 @@ struct CommonArgs {
     o.skeleton_update.merge_threshold = merge_threshold;
     o.fine.energy.rest_prior = rest_prior;
     o.learn_skeleton = !no_skeleton_update;
+    o.masks_from_box = !box.empty();
     if (epochs >= 0) o.fine.epochs = epochs;
     o.out = out;
     o.reuse_cache = !fresh;

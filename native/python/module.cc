@@ -306,6 +306,7 @@ void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
           throw s3o::InputError(has_box ? "give either masks or a box, not both"
                                         : "give the subject's masks or a box around it on one frame");
         s3o::PhaseOptions options = phase_options(footage, masks.value_or(""), out, kw);
+        options.masks_from_box = has_box;
         std::optional<s3o::SegmentationOptions> seg;
         if (has_box) {
           const int box_frame = kw.contains("box_frame") ? kw["box_frame"].cast<int>() : 0;

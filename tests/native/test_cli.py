@@ -200,6 +200,22 @@ def test_reconstruct_on_dog_follows_the_subject(cli, davis, tmp_path):
     assert scores["PCK-T"] > 40
 
 
+def test_fine_from_a_box_fits_with_the_box_masks_loss(cli, clip, tmp_path):
+    """With --box the masks are made, cached and fitted with the loss meant for made masks
+    (cauchy 8 in every fit), and the bundle says so."""
+    frames, masks = clip
+    m = cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE)
+    ys, xs = np.nonzero(m)
+    box = f"{xs.min() - 3},{ys.min() - 3},{xs.max() + 4},{ys.max() + 4}"
+    r = run(cli, "fine", "--footage", frames, "--box", box, "--box-frame", 0, "--cache", tmp_path / "cache",
+            "--out", tmp_path / "b", "--json", "--epochs", 1)
+    assert r.returncode == 0, r.stderr
+    check_bundle(tmp_path / "b")
+    settings = json.loads((tmp_path / "b" / "reconstruction.json").read_text())["settings"]
+    assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
+    assert json.loads(r.stdout)["stages"][-1]["mean_iou"] > 0.5
+
+
 def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     frames, masks = clip
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
@@ -208,6 +224,8 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     check_bundle(tmp_path / "b")
     meta = json.loads((tmp_path / "b" / "reconstruction.json").read_text())
     assert meta["settings"]["rest_prior"] == 2 and meta["settings"]["epochs"] == 1
+    # given masks keep the fits' own silhouette loss
+    assert meta["settings"]["masks_from_box"] is False and meta["settings"]["silhouette_loss"] == "huber 8"
     # the fit's IoU at each stage, for people to see where a clip is won or lost
     stages = json.loads(r.stdout)["stages"]
     assert [st["stage"] for st in stages] == ["start", "tracked", "epoch 1"]

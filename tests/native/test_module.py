@@ -167,6 +167,23 @@ def test_masks_from_a_box_follow_the_subject(native, clip, tmp_path):
     assert seen and seen[-1][1] == pytest.approx(1.0) and all(p == "masks" for p, _ in seen)
 
 
+def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path):
+    """fine(box=...): the masks are made from the box and every fit uses the loss meant for
+    made masks; the bundle's settings say so, and given masks keep the fits' own."""
+    frames, masks = clip
+    m = cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE)
+    ys, xs = np.nonzero(m)
+    box = [float(xs.min()) - 3, float(ys.min()) - 3, float(xs.max()) + 4, float(ys.max()) + 4]
+    native.fine(str(frames), None, str(tmp_path / "b"), box=box, box_frame=0, epochs=1, threads=2,
+                cache=str(tmp_path / "cache"))
+    settings = json.loads((tmp_path / "b" / "reconstruction.json").read_text())["settings"]
+    assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
+    native.fine(str(frames), str(masks), str(tmp_path / "g"), epochs=1, threads=2,
+                cache=str(tmp_path / "cache"))
+    settings = json.loads((tmp_path / "g" / "reconstruction.json").read_text())["settings"]
+    assert settings["masks_from_box"] is False and settings["silhouette_loss"] == "huber 8"
+
+
 def test_masks_refuse_bad_boxes_and_write_nothing(native, clip, tmp_path):
     frames, _ = clip
     out = tmp_path / "masks"

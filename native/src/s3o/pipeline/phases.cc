@@ -4,6 +4,7 @@
 #include <cmath>
 #include <algorithm>
 #include <filesystem>
+#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -54,10 +55,38 @@ void PhaseOptions::Check() const {
   skinning.Check();
   fine.Check();
   skeleton_update.Check();
+  try {
+    box_mask_silhouette_loss.Check();
+  } catch (const InputError& e) {
+    throw InputError(std::string("box_mask_silhouette_loss: ") + e.what());
+  }
   require(!out.empty(), "no output folder was given (--out)");
 }
 
+CoarseFitOptions effective_coarse_fit(const PhaseOptions& options) {
+  CoarseFitOptions fit = options.coarse_fit;
+  fit.threads = options.preprocess.threads;
+  if (options.masks_from_box) fit.energy.silhouette_loss = options.box_mask_silhouette_loss;
+  return fit;
+}
+
+FineOptions effective_fine(const PhaseOptions& options) {
+  FineOptions fine = options.fine;
+  fine.threads = options.preprocess.threads;
+  if (options.masks_from_box) {
+    fine.energy.silhouette_loss = options.box_mask_silhouette_loss;
+    fine.tracking.energy.silhouette_loss = options.box_mask_silhouette_loss;
+  }
+  return fine;
+}
+
 namespace {
+
+std::string silhouette_loss_name(const LossOptions& l) {
+  std::ostringstream s;
+  s << l.type << " " << l.scale;
+  return s.str();
+}
 
 // What the coarse result depends on beyond the preprocessed inputs and the build.
 json coarse_settings(const PhaseOptions& o) {
@@ -70,6 +99,8 @@ json coarse_settings(const PhaseOptions& o) {
           {"mesh_vertices", o.coarse.mesh.target_vertices},
           {"symmetry", o.coarse.lift.symmetry},
           {"threads", p.threads},
+          {"masks_from_box", o.masks_from_box},
+          {"silhouette_loss", silhouette_loss_name(effective_coarse_fit(o).energy.silhouette_loss)},
           {"version", S3O_VERSION}};
 }
 
@@ -107,9 +138,8 @@ ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& optio
   const Footage& footage = pre.footage;
   CoarseShape shape = build_coarse_shape(footage, options.coarse, progress.sub(0, 0.4));
   ArticulatedModel model = coarse_model_from_shape(shape, footage, options.skinning);
-  CoarseFitOptions fit = options.coarse_fit;
+  CoarseFitOptions fit = effective_coarse_fit(options);
   use_coarse_parts(shape, &fit);
-  fit.threads = options.preprocess.threads;
   model = fit_coarse_model(model, footage, pre.flow, fit, progress.sub(0.4, 0.95));
   const int c = model.canonical_frame;
   progress.check();
@@ -207,8 +237,7 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
   }
   const auto t0 = std::chrono::steady_clock::now();
   const Footage& footage = pre.footage;
-  FineOptions fine = options.fine;
-  fine.threads = options.preprocess.threads;
+  FineOptions fine = effective_fine(options);
   auto last_update = std::make_shared<SkeletonUpdateResult>();
   int updates = 0;
   if (options.learn_skeleton) {

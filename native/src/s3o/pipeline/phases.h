@@ -38,9 +38,23 @@ struct PhaseOptions {
   std::string out;               // the bundle folder to write
   bool reuse_cache = true;       // false: recompute phase results even when cached
   bool debug_pictures = true;    // write debug/ pictures into the bundle
+  // The masks were made from a box (segmentation/), not given. Such masks miss parts the
+  // footage holds badly (a pale leg on pale ground, a shaded belly) and fill gaps (between
+  // the legs), so every fit's silhouette terms then use `box_mask_silhouette_loss`, which
+  // gives up on large disagreements, in place of the fits' own (Huber at 8 px): a leg the
+  // mask missed is left to the flow and the other frames instead of being pulled into the
+  // body (dog end to end from a box: docs/BENCHMARKS.md, segmentation section). Given
+  // masks keep the Huber loss, which measures better on them.
+  bool masks_from_box = false;
+  LossOptions box_mask_silhouette_loss{"cauchy", 8.0};
 
   void Check() const;            // throws InputError naming the setting at fault
 };
+
+// The options the coarse fit and the fine phase run with: PhaseOptions' own, with the
+// silhouette loss of masks made from a box (masks_from_box) and the thread count set.
+CoarseFitOptions effective_coarse_fit(const PhaseOptions& options);
+FineOptions effective_fine(const PhaseOptions& options);
 
 struct PhaseResult {
   std::string bundle;            // the folder written
