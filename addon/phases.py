@@ -180,9 +180,12 @@ def make_job(native_mod, target, footage, masks, settings, cache_root, offered=N
         fn = getattr(native_mod, phase)
         need_bundle = phase != "preprocess"
         bundle_dir = folder if need_bundle else bundle_dir
+        kwargs = phase_kwargs(fn, phase, footage, masks, settings, cache_root, folder)
+        if box is not None and phase != "preprocess":
+            kwargs["masks_from_box"] = True  # made masks are fitted with their own loss
         steps.append(jobs.Step(
             name=phase, fn=fn,
-            kwargs=phase_kwargs(fn, phase, footage, masks, settings, cache_root, folder),
+            kwargs=kwargs,
             cached=(lambda folder=folder, nb=need_bundle: cache.load_done(folder, nb)),
             done=(lambda result, folder=folder, phase=phase: _record(folder, phase, result))))
     cancelled, inputs = native_error_types(native_mod)

@@ -91,6 +91,10 @@ def body(c):
     masks_out = calls["masks"]["out"]
     c.check(len(os.listdir(masks_out)) == 6, "a mask per frame was written")
     c.check(job.steps[1].kwargs["masks"] == masks_out, "the phases read the masks made from the box")
+    c.check(all(st.kwargs.get("masks_from_box") is True for st in job.steps[2:]) and
+            "masks_from_box" not in job.steps[1].kwargs and calls["fine"]["masks_from_box"] is True,
+            "the phases after preprocessing are told the masks were made, so they fit them with "
+            f"the made masks' loss: {[st.kwargs.get('masks_from_box') for st in job.steps]}")
     fake.CALLS.clear()
     job2, bundle_dir2 = s3o.operators.make_job(bpy.context, "all")
     job2.run()

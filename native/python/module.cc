@@ -258,7 +258,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
-      "learn_skeleton", "rest_prior", "box", "box_frame"};
+      "learn_skeleton", "rest_prior", "box", "box_frame", "masks_from_box"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -281,6 +281,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   if (get("epochs", -1) >= 0) o.fine.epochs = get("epochs", -1);
   o.reuse_cache = !get("fresh", false);
   o.debug_pictures = get("debug_pictures", true);
+  o.masks_from_box = get("masks_from_box", false);  // the masks were made by masks()
   o.out = out;
   return o;
 }
@@ -306,7 +307,7 @@ void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
           throw s3o::InputError(has_box ? "give either masks or a box, not both"
                                         : "give the subject's masks or a box around it on one frame");
         s3o::PhaseOptions options = phase_options(footage, masks.value_or(""), out, kw);
-        options.masks_from_box = has_box;
+        options.masks_from_box = options.masks_from_box || has_box;
         std::optional<s3o::SegmentationOptions> seg;
         if (has_box) {
           const int box_frame = kw.contains("box_frame") ? kw["box_frame"].cast<int>() : 0;
@@ -397,7 +398,9 @@ PYBIND11_MODULE(s3o_native, m) {
   def_phase(m, "coarse", &s3o::run_coarse,
             "The coarse phase into the bundle folder `out`. Settings as keywords: cache,\n"
             "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
-            "mesh_vertices, symmetry, fresh, debug_pictures. Returns a summary dict with\n"
+            "mesh_vertices, symmetry, fresh, debug_pictures, masks_from_box (the masks were\n"
+            "made by masks(): every fit then uses the silhouette loss meant for made masks;\n"
+            "box= sets it). Returns a summary dict with\n"
             "'bundle', 'canonical_frame', 'canonical_iou', 'bones', 'phases', ...");
 
   def_phase(m, "fine", &s3o::run_fine,

@@ -182,6 +182,11 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
                 cache=str(tmp_path / "cache"))
     settings = json.loads((tmp_path / "g" / "reconstruction.json").read_text())["settings"]
     assert settings["masks_from_box"] is False and settings["silhouette_loss"] == "huber 8"
+    # the add-on makes the masks with masks() first and says so when it runs the phases
+    native.fine(str(frames), str(masks), str(tmp_path / "m"), epochs=1, threads=2, masks_from_box=True,
+                cache=str(tmp_path / "cache"))
+    settings = json.loads((tmp_path / "m" / "reconstruction.json").read_text())["settings"]
+    assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
 
 
 def test_masks_refuse_bad_boxes_and_write_nothing(native, clip, tmp_path):
