@@ -210,10 +210,10 @@ def test_fine_from_a_box_fits_with_the_box_masks_loss(cli, clip, tmp_path):
     r = run(cli, "fine", "--footage", frames, "--box", box, "--box-frame", 0, "--cache", tmp_path / "cache",
             "--out", tmp_path / "b", "--json", "--epochs", 1)
     assert r.returncode == 0, r.stderr
-    check_bundle(tmp_path / "b")
     settings = json.loads((tmp_path / "b" / "reconstruction.json").read_text())["settings"]
     assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
     assert json.loads(r.stdout)["stages"][-1]["mean_iou"] > 0.5
+    check_bundle(tmp_path / "b")
 
 
 def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
