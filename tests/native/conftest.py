@@ -63,6 +63,13 @@ def write_clip(folder, frames=5, size=(160, 96), speed=3, mask_ext="png"):
     return folder / "frames", folder / "masks"
 
 
+def box_around(mask, margin=3):
+    """The box [x0, y0, x1, y1] (continuous pixels) around a mask's pixels, `margin` wider."""
+    ys, xs = np.nonzero(mask)
+    return [float(xs.min()) - margin, float(ys.min()) - margin, float(xs.max()) + 1 + margin,
+            float(ys.max()) + 1 + margin]
+
+
 @pytest.fixture
 def clip(tmp_path):
     return write_clip(tmp_path / "clip")

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import write_clip
+from conftest import box_around, write_clip
 
 
 def run(cli, *args):
@@ -204,9 +204,8 @@ def test_fine_from_a_box_fits_with_the_box_masks_loss(cli, clip, tmp_path):
     """With --box the masks are made, cached and fitted with the loss meant for made masks
     (cauchy 8 in every fit), and the bundle says so."""
     frames, masks = clip
-    m = cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE)
-    ys, xs = np.nonzero(m)
-    box = f"{xs.min() - 3},{ys.min() - 3},{xs.max() + 4},{ys.max() + 4}"
+    first = cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE)
+    box = ",".join(f"{v:g}" for v in box_around(first))
     r = run(cli, "fine", "--footage", frames, "--box", box, "--box-frame", 0, "--cache", tmp_path / "cache",
             "--out", tmp_path / "b", "--json", "--epochs", 1)
     assert r.returncode == 0, r.stderr

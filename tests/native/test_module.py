@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import SHARED, write_clip
+from conftest import SHARED, box_around, write_clip
 
 
 def test_module_reports_its_python(native):
@@ -153,8 +153,7 @@ def test_masks_from_a_box_follow_the_subject(native, clip, tmp_path):
     import glob
     frames, masks = clip
     truth = [cv2.imread(p, 0) for p in sorted(glob.glob(str(masks / "*.png")))]
-    ys, xs = np.nonzero(truth[2])
-    box = [float(xs.min()) - 3, float(ys.min()) - 3, float(xs.max()) + 4, float(ys.max()) + 4]
+    box = box_around(truth[2])
     seen = []
     out = tmp_path / "masks"
     r = native.masks(str(frames), str(out), box=box, box_frame=2, threads=2,
@@ -171,9 +170,7 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
     """fine(box=...): the masks are made from the box and every fit uses the loss meant for
     made masks; the bundle's settings say so, and given masks keep the fits' own."""
     frames, masks = clip
-    m = cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE)
-    ys, xs = np.nonzero(m)
-    box = [float(xs.min()) - 3, float(ys.min()) - 3, float(xs.max()) + 4, float(ys.max()) + 4]
+    box = box_around(cv2.imread(str(sorted(masks.iterdir())[0]), cv2.IMREAD_GRAYSCALE))
     native.fine(str(frames), None, str(tmp_path / "b"), box=box, box_frame=0, epochs=1, threads=2,
                 cache=str(tmp_path / "cache"))
     settings = json.loads((tmp_path / "b" / "reconstruction.json").read_text())["settings"]
