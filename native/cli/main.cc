@@ -115,6 +115,7 @@ struct CommonArgs {
   // Phase settings.
   int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
   double merge_threshold = 0.95, rest_prior = 0;
+  double texture = s3o::FineOptions::default_energy().texture;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::SegmentationOptions segmentation_options() const {
@@ -156,6 +157,7 @@ struct CommonArgs {
     o.coarse.lift.symmetry = !no_symmetry;
     o.skeleton_update.merge_threshold = merge_threshold;
     o.fine.energy.rest_prior = rest_prior;
+    o.fine.energy.texture = texture;
     o.learn_skeleton = !no_skeleton_update;
     o.masks_from_box = !box.empty();
     if (epochs >= 0) o.fine.epochs = epochs;
@@ -185,6 +187,10 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--rest-prior", a.rest_prior,
                   "hold each bone near its canonical pose where the footage does not show it "
                   "move (pixels per radian; 0 = off, 4 steadies the legs at some cost in fit)")
+      ->capture_default_str();
+  cmd->add_option("--texture", a.texture,
+                  "weight of the vertex colours against the frames in the joint solve (pixels "
+                  "per unit of colour difference; 0 = off)")
       ->capture_default_str();
   cmd->add_option("--epochs", a.epochs, "E-steps of the joint solve (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,

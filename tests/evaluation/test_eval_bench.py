@@ -101,12 +101,13 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert r.returncode == 2 and "nosuch" in r.stderr
 
 
-def test_the_rest_prior_section_runs_every_clip_with_the_prior(tmp_path):
-    _, text, col = bench_on_a_plate(tmp_path, "rest-prior")
-    assert "<!-- bench:rest-prior -->" in text and "--rest-prior 4" in text
+@pytest.mark.parametrize("section,setting", [("rest-prior", "--rest-prior 4"), ("no-texture", "--texture 0")])
+def test_a_variant_section_runs_every_clip_with_its_setting(tmp_path, section, setting):
+    _, text, col = bench_on_a_plate(tmp_path, section)
+    assert f"<!-- bench:{section} -->" in text and setting in text
     assert col["status"] == "ok" and col["PCK-T"] == "100.0" and col["mIoU"] == "1.000"
-    logs = list((tmp_path / "cache" / "runs").glob("rest-prior-*/reconstruct.log"))
-    assert len(logs) == 1 and "--rest-prior 4" in logs[0].read_text()
+    logs = list((tmp_path / "cache" / "runs").glob(f"{section}-*/reconstruct.log"))
+    assert len(logs) == 1 and setting in logs[0].read_text()
 
 
 def test_extra_arguments_reach_every_step(tmp_path):

@@ -19,6 +19,8 @@
 #include "s3o/energies/silhouette_coverage.h"
 #include "s3o/energies/silhouette_outside.h"
 #include "s3o/energies/subsample.h"
+#include "s3o/energies/texture.h"
+#include "s3o/fine/vertex_colours.h"
 #include "s3o/render/silhouette.h"
 
 namespace s3o {
@@ -165,6 +167,7 @@ void EnergyOptions::Check() const {
   nonneg(coverage, "coverage");
   nonneg(coverage_tangent, "coverage_tangent");
   nonneg(flow, "flow");
+  nonneg(texture, "texture");
   nonneg(part, "part");
   nonneg(rigidity, "rigidity");
   nonneg(laplacian, "laplacian");
@@ -181,12 +184,14 @@ void EnergyOptions::Check() const {
   silhouette_loss.Check();
   flow_loss.Check();
   rigidity_loss.Check();
+  texture_loss.Check();
   check_stride(outside_stride, "outside_stride");
   check_stride(outside_face_stride, "outside_face_stride");
   check_stride(coverage_stride, "coverage_stride");
   check_stride(flow_stride, "flow_stride");
   check_stride(rigidity_stride, "rigidity_stride");
   check_stride(part_stride, "part_stride");
+  check_stride(texture_stride, "texture_stride");
   check_stride(shape_stride, "shape_stride");
 }
 
@@ -304,9 +309,13 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
   const bool want_flow = request.flow && options.flow > 0 && !obs.pairs.empty();
   const bool want_parts = request.parts && options.part > 0 && request.parts->frame >= 0 &&
                           request.parts->frame < T && slot[request.parts->frame] >= 0;
+  const bool want_texture = options.texture > 0 && state.colours.rows() == N &&
+                            static_cast<int>(state.coloured.size()) == N;
+  auto has_texture = [&](int t) { return want_texture && obs.frames[t].texture && obs.frames[t].usable; };
   std::vector<uint8_t> need_visibility(K, 0);
   for (int k = 0; k < K; ++k) {
     const int t = frames[k];
+    if (has_texture(t)) need_visibility[k] = 1;
     if (want_flow && ((obs.has_flow(t) && t + 1 < T && slot[t + 1] >= 0) ||
                       (t > 0 && obs.has_flow(t - 1) && slot[t - 1] >= 0)))
       need_visibility[k] = 1;
@@ -340,7 +349,9 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
   ceres::LossFunction* silhouette_loss = make_loss(options.silhouette_loss);
   ceres::LossFunction* flow_loss = make_loss(options.flow_loss);
   ceres::LossFunction* rigidity_loss = make_loss(options.rigidity_loss);
+  ceres::LossFunction* texture_loss = make_loss(options.texture_loss);
   bool silhouette_loss_used = false, flow_loss_used = false, rigidity_loss_used = false;
+  bool texture_loss_used = false;
 
   auto point = [&](int t, int n) { return CachedPoint{slot[t], &state.posings[n], V + 3 * n}; };
   auto moves = [&](int t) { return motion(t) != FrameMotion::kFixed; };
@@ -390,6 +401,20 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
               .add_to(&problem, silhouette_loss);
           silhouette_loss_used = true;
         }
+      }
+    }
+    // Texture: only well inside the mask, where the colour is the subject's.
+    if (has_texture(t) && !r.visible.empty()) {
+      int count = 0;
+      for (int n : texture_vertices(state, r, o, true)) {
+        if (!keep_kth(count++, options.texture_stride, offset + t)) continue;
+        TextureTerm term;
+        term.image = o.texture;
+        term.projection = projection;
+        for (int c = 0; c < 3; ++c) term.colour[c] = state.colours(n, c);
+        term.weight = fw * options.texture;
+        make_cached_residual(term, cache, {point(t, n)}, focal).add_to(&problem, texture_loss);
+        texture_loss_used = true;
       }
     }
     // Part silhouettes.
@@ -518,6 +543,7 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
   if (!silhouette_loss_used) delete silhouette_loss;
   if (!flow_loss_used) delete flow_loss;
   if (!rigidity_loss_used) delete rigidity_loss;
+  if (!texture_loss_used) delete texture_loss;
 
   report.residual_blocks = problem.NumResidualBlocks();
   report.build_seconds = lap();

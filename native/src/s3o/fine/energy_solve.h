@@ -11,6 +11,8 @@
 // - silhouette outside (mesh -> mask) on outline vertices and on the centroids of faces
 //   that project outside the mask (a web of skin between two legs); silhouette coverage (mask ->
 //   mesh, point-to-line) on uncovered mask boundary pixels;
+// - texture (energies/texture.h): visible coloured vertices inside the mask show their
+//   colour, robust loss;
 // - optical flow forward (t -> t + 1, vertices visible in t) and backward (t + 1 -> t,
 //   visible in t + 1), on reliable pixels inside the mask, robust loss;
 // - part silhouettes (coarse fit): a visible vertex dominated by bone b lies inside
@@ -72,6 +74,11 @@ struct FitState {
   std::vector<AffineMap> symmetry_maps;    // B, fine/shape_symmetry.h
   std::vector<int> partner;                // B, the mirror partner of each bone
 
+  // Each vertex's colour (N x 3, energies/texture.h's space) and whether it has one
+  // (fine/vertex_colours.h); the texture term skips the state while their rows are not N.
+  RowMatrixX3d colours;
+  std::vector<uint8_t> coloured;
+
   int num_frames() const { return static_cast<int>(poses.size()); }
   int num_vertices() const { return static_cast<int>(vertices.rows()); }
   PinholeCamera current_camera() const;  // camera with fx = focal, fy = aspect focal
@@ -127,6 +134,12 @@ struct EnergyOptions {
   double flow = 2.0;
   double part = 0.5;
   bool flow_inside_mask_only = true;  // flow residuals only where the vertex projects inside the mask
+  // Texture: pixels per unit of colour difference (energies/texture.h's space, where red
+  // against grey is about 0.5); 0 leaves it out. It needs the observations' texture
+  // images and the state's colours. The fine phase sets it for the joint solve only
+  // (FineOptions::default_energy); in the frame-by-frame tracking too it cost the fit
+  // (at 10 in both: dog PCK-T 73.0, against 77.5 with the joint solve's alone).
+  double texture = 0.0;
   // Regularisers (per canonical unit, scaled to pixels; per radian for rotations).
   double rigidity = 0.5;
   double rigidity_lambda = 0.1;
@@ -150,6 +163,7 @@ struct EnergyOptions {
   LossOptions silhouette_loss{"huber", 8.0};
   LossOptions flow_loss{"cauchy", 2.0};
   LossOptions rigidity_loss{"soft_l1", 1.0};
+  LossOptions texture_loss{"cauchy", 2.0};
   // Subsampling (every k-th item; the offset turns with the frame and the round).
   int outside_stride = 1;
   int outside_face_stride = 1;
@@ -157,6 +171,7 @@ struct EnergyOptions {
   int flow_stride = 3;
   int rigidity_stride = 6;
   int part_stride = 2;
+  int texture_stride = 3;
   int shape_stride = 1;  // Laplacian, symmetry, displacement
 
   void Check() const;  // throws InputError naming the setting

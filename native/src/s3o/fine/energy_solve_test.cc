@@ -104,25 +104,13 @@ TEST(FineEnergySolve, TheRestPriorTurnsBackWhatTheFootageDoesNotSee) {
   const ArticulatedModel truth = quadruped_model(1);
   const Footage footage = render_footage(truth);
   const Observations obs = make_observations(footage, Flow{});
-  int leg = -1;
-  for (int b = 1; b < truth.skeleton.size() && leg < 0; ++b)
-    if (truth.skeleton.bones[b].name.rfind("pair", 0) == 0) leg = b;
-  ASSERT_GE(leg, 0);
-  const Bone& bone = truth.skeleton.bones[leg];
-  const Eigen::Vector3d twist = 0.4 * (bone.tail - bone.head).normalized();
+  const int leg = testing::bone_named(truth.skeleton, "pair");
+  ASSERT_GE(leg, 1);
+  const FitState start = make_fit_state(truth);
   auto solved_twist = [&](double rest) {
-    FitState state = make_fit_state(truth);
-    state.poses[0].rotations.row(leg) = twist.transpose();
     EnergyOptions e;
     e.rest_prior = rest;
-    SolveRequest request;
-    request.frames = {0};
-    request.motion = {FrameMotion::kFull};
-    for (int round = 0; round < 3; ++round) {
-      request.offset = round;
-      solve_energy(state, obs, e, request);
-    }
-    return state.poses[0].rotations.row(leg).norm();
+    return testing::solved_twist(start, obs, e, leg, 0.4);
   };
   const double without = solved_twist(0), with = solved_twist(10);
   EXPECT_GT(without, 0.1) << "the silhouette alone should see little of a twist";

@@ -10,6 +10,7 @@
 #include "s3o/core/error.h"
 #include "s3o/core/threads.h"
 #include "s3o/fine/observations.h"
+#include "s3o/fine/vertex_colours.h"
 #include "s3o/render/silhouette.h"
 
 namespace s3o {
@@ -17,6 +18,7 @@ namespace s3o {
 TrackingOptions FineOptions::default_tracking() {
   TrackingOptions t;
   t.energy = default_energy();
+  t.energy.texture = 0;  // EnergyOptions::texture: the joint solve's only
   return t;
 }
 
@@ -36,6 +38,10 @@ EnergyOptions FineOptions::default_energy() {
   // Chamfer 3.0 -> 5.3).
   e.outside_faces = 0.3;
   e.outside_face_margin = 3.0;
+  // The colours the canonical frame shows hold each vertex to its place on the subject
+  // across the clip, where the flow between neighbours lets it slide (docs/BENCHMARKS.md:
+  // dog PCK-T over three mesh sizes 74.8 -> 76.9).
+  e.texture = 10.0;
   return e;
 }
 
@@ -106,13 +112,20 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   const int threads = resolve_threads(options.threads);
   ProgressClock clock(progress, "fine");
   clock.tick(0.0, "preparing the observations", true);
-  const Observations obs = make_observations(footage, flow);
+  const bool texture = options.energy.texture > 0 || options.tracking.energy.texture > 0;
+  const Observations obs = make_observations(footage, flow, 1e-4, texture);
   const int c = coarse.canonical_frame;
   if (!obs.frames[c].usable)
     throw InputError("the mask of the canonical frame " + std::to_string(c) + " is empty or too small to fit to");
   const double lambda = options.energy.rigidity_lambda;
   FitState state = make_fit_state(coarse, lambda);
   auto device = std::make_shared<const RayDevice>();
+  // The colours are those the canonical frame shows: there the pose is the coarse fit's,
+  // the best known. They are taken again whenever the mesh or the skin changes.
+  auto colour = [&]() {
+    if (texture) estimate_vertex_colours(state, obs, {c}, device);
+  };
+  colour();
 
   auto record = [&](const std::string& name) { report.stages.push_back(fit_iou(state, obs, c, name)); };
 
@@ -181,6 +194,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
       if (ro.target_vertices == 0) ro.target_vertices = coarse.num_vertices();
       try {
         resample_state(state, ro, lambda);
+        colour();
         ++report.resamplings;
         record("resampled " + number);
       } catch (const InputError&) {
@@ -198,6 +212,7 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
         const RowMatrixX3d reference = state.reference;
         state = make_fit_state(model, lambda);
         if (reference.rows() == state.num_vertices()) state.reference = reference, state.refresh(lambda);
+        colour();
         ++report.model_updates;
         if (!same_joints(before, model.skeleton)) ++report.skeleton_changes;
         record("M-step " + number);

@@ -1,10 +1,12 @@
 #include "s3o/fine/observations.h"
 
+#include <algorithm>
 #include <string>
 
 #include <opencv2/core/utility.hpp>
 
 #include "s3o/core/error.h"
+#include "s3o/energies/texture.h"
 
 namespace s3o {
 
@@ -20,7 +22,8 @@ FrameObservation observe_mask(const cv::Mat& mask, double min_mask_fraction) {
   return o;
 }
 
-Observations make_observations(const Footage& footage, const Flow& flow, double min_mask_fraction) {
+Observations make_observations(const Footage& footage, const Flow& flow, double min_mask_fraction,
+                               bool texture) {
   const int T = footage.num_frames();
   if (static_cast<int>(footage.masks.size()) != T)
     throw InputError("the footage has " + std::to_string(T) + " frames but " +
@@ -32,9 +35,17 @@ Observations make_observations(const Footage& footage, const Flow& flow, double 
   for (int t = 0; t < T; ++t)
     if (!footage.masks[t].empty() && footage.masks[t].size() != obs.size)
       throw InputError("the mask of frame " + std::to_string(t) + " has another size than the first");
+  if (texture)  // checked here: the loop below runs on OpenCV's threads
+    for (int t = 0; t < std::min(T, static_cast<int>(footage.frames.size())); ++t)
+      if (!footage.frames[t].empty() &&
+          (footage.frames[t].size() != obs.size || footage.frames[t].type() != CV_8UC3))
+        throw InputError("frame " + std::to_string(t) + " is not a colour image the size of its mask");
   cv::parallel_for_(cv::Range(0, T), [&](const cv::Range& range) {
-    for (int t = range.start; t < range.end; ++t)
+    for (int t = range.start; t < range.end; ++t) {
       obs.frames[t] = observe_mask(footage.masks[t], min_mask_fraction);
+      if (texture && t < static_cast<int>(footage.frames.size()) && !footage.frames[t].empty())
+        obs.frames[t].texture = std::make_shared<const cv::Mat>(texture_image(footage.frames[t], kTextureBlur));
+    }
   });
   const int P = static_cast<int>(flow.forward.size());
   if (P == 0) return obs;

@@ -24,6 +24,8 @@ struct FrameObservation {
   std::shared_ptr<const DistanceField> field;  // of the mask; null when not usable
   bool usable = false;                         // the mask is large enough to fit to
   int area = 0;                                // foreground pixels
+  // energies/texture.h's image of the frame (CV_32FC3), or null when not asked for.
+  std::shared_ptr<const cv::Mat> texture;
 };
 
 // Flow between frames t and t + 1 (shared, not copied: cv::Mat headers).
@@ -48,10 +50,15 @@ struct Observations {
 // One frame's observation from its mask (CV_8UC1, nonzero = foreground).
 FrameObservation observe_mask(const cv::Mat& mask, double min_mask_fraction = 1e-4);
 
-// The observations of footage (masks) and flow (T - 1 pairs, or empty for none).
-// Distance fields are built in parallel (OpenCV's threads). Throws InputError when the
-// flow does not match the footage (count, size or type).
+// The observations of footage (masks) and flow (T - 1 pairs, or empty for none), with
+// each frame's texture image when `texture` (kTextureBlur pixels of blur). Distance
+// fields are built in parallel (OpenCV's threads). Throws InputError when the flow does
+// not match the footage (count, size or type).
 Observations make_observations(const Footage& footage, const Flow& flow,
-                               double min_mask_fraction = 1e-4);
+                               double min_mask_fraction = 1e-4, bool texture = false);
+
+// The texture images' blur at the working resolution: enough for the slope to reach a
+// limb's width, little enough to keep a sleeve apart from the shirt.
+constexpr double kTextureBlur = 2.0;
 
 }  // namespace s3o

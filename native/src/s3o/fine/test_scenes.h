@@ -12,6 +12,7 @@
 
 #include "s3o/coarse/coarse_fit.h"
 #include "s3o/coarse/coarse_shape.h"
+#include "s3o/fine/energy_solve.h"
 #include "s3o/pipeline/model.h"
 #include "s3o/render/ray_scene.h"
 #include "s3o/render/silhouette.h"
@@ -111,6 +112,43 @@ inline Flow exact_flow(const ArticulatedModel& model) {
   return flow;
 }
 
+// Footage whose masks are the model's silhouettes and whose frames show its surface
+// painted with `colours` (N x 3 BGR, 0-255, one per canonical vertex, interpolated over
+// each face) on a grey background.
+inline Footage coloured_footage(const ArticulatedModel& model, const Eigen::MatrixXd& colours) {
+  Footage f = render_footage(model);
+  const PinholeCamera& camera = model.camera;
+  for (int t = 0; t < model.num_frames(); ++t) {
+    const DepthRender d = render_depth(RayScene(posed_vertices(model, t), model.faces), camera);
+    for (int y = 0; y < camera.height; ++y)
+      for (int x = 0; x < camera.width; ++x) {
+        const int face = d.face.at<int>(y, x);
+        if (face < 0) continue;
+        const cv::Vec3f w = d.barycentric.at<cv::Vec3f>(y, x);
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) c += w[k] * colours.row(model.faces(face, k)).transpose();
+        f.frames[t].at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]),
+                                                     cv::saturate_cast<uint8_t>(c[2]));
+      }
+  }
+  return f;
+}
+
+// Stripes of colour around the body and along it (BGR, 0-255), so that a turn about any
+// axis changes what the frame shows.
+inline Eigen::MatrixXd striped_colours(const ArticulatedModel& model) {
+  const Eigen::MatrixXd& V = model.vertices;
+  const double extent = (V.colwise().maxCoeff() - V.colwise().minCoeff()).maxCoeff();
+  const double k = 2 * M_PI * 6 / std::max(extent, 1e-9);  // six periods over the body
+  Eigen::MatrixXd c(V.rows(), 3);
+  for (int n = 0; n < V.rows(); ++n) {
+    c(n, 0) = 128 + 110 * std::sin(k * V(n, 2));
+    c(n, 1) = 128 + 110 * std::sin(k * V(n, 0) + 1.0);
+    c(n, 2) = 128 + 110 * std::sin(k * V(n, 1) + 2.0);
+  }
+  return c;
+}
+
 inline double model_iou(const ArticulatedModel& model, const Footage& footage, int t) {
   const cv::Mat s = render_silhouette(posed_vertices(model, t), model.faces, model.camera);
   const cv::Mat a = s != 0, b = footage.masks[t] != 0;
@@ -123,6 +161,24 @@ inline int bone_named(const Skeleton& s, const std::string& prefix) {
   for (int b = 0; b < s.size(); ++b)
     if (s.bones[b].name.rfind(prefix, 0) == 0) return b;
   return -1;
+}
+
+// Frame 0 of `state` with bone `bone` twisted about its own axis by `angle` radians, then
+// three rounds of solve_energy on frame 0's whole motion: returns the twist left (the
+// bone's rotation angle) and, when `blocks` is given, the first round's residual blocks.
+inline double solved_twist(FitState state, const Observations& obs, const EnergyOptions& energy, int bone,
+                           double angle, int* blocks = nullptr) {
+  const Bone& b = state.skeleton.bones.at(bone);
+  state.poses[0].rotations.row(bone) = (angle * (b.tail - b.head).normalized()).transpose();
+  SolveRequest request;
+  request.frames = {0};
+  request.motion = {FrameMotion::kFull};
+  for (int round = 0; round < 3; ++round) {
+    request.offset = round;
+    const SolveReport r = solve_energy(state, obs, energy, request);
+    if (round == 0 && blocks) *blocks = r.residual_blocks;
+  }
+  return state.poses[0].rotations.row(bone).norm();
 }
 
 }  // namespace s3o::testing

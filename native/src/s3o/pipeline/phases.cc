@@ -112,6 +112,7 @@ json phase_settings(const PhaseOptions& o) {
   s["learn_skeleton"] = o.learn_skeleton;
   s["merge_threshold"] = o.skeleton_update.merge_threshold;
   s["rest_prior"] = o.fine.energy.rest_prior;
+  s["texture"] = o.fine.energy.texture;
   s["upsample_epoch"] = o.upsample_epoch;
   return s;
 }
