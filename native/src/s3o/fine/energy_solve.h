@@ -156,8 +156,8 @@ struct EnergyOptions {
   // The CLI's --rest-prior sets it for the joint solve (FineOptions::energy) only; the
   // frame-by-frame tracking's stays 0, since there it held the legs from their silhouettes
   // (at 10, creature-s2 PCK-T 80.4 -> 76.0 at --threads 1). Off by default, as it trades
-  // the fit for steadier limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 51.1 -> 59.6,
-  // PCK-T breakdance 18.8 -> 15.0, creature-s2 79.7 -> 78.4).
+  // the fit for steadier limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 52.4 -> 59.5,
+  // PCK-T dog 77.5 -> 74.6, creature-s2 81.2 -> 80.5).
   double rest_prior = 0.0;
   double focal_prior = 100.0;       // residual weight * relative focal change
   LossOptions silhouette_loss{"huber", 8.0};
