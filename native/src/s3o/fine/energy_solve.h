@@ -137,8 +137,9 @@ struct EnergyOptions {
   // Texture: pixels per unit of colour difference (energies/texture.h's space, where red
   // against grey is about 0.5); 0 leaves it out. It needs the observations' texture
   // images and the state's colours. The fine phase sets it for the joint solve only
-  // (FineOptions::default_energy); in the frame-by-frame tracking too it cost the fit
-  // (at 10 in both: dog PCK-T 73.0, against 77.5 with the joint solve's alone).
+  // (FineOptions::default_energy): in the frame-by-frame tracking, where a frame is fitted
+  // alone from its neighbour, colours taken from the canonical frame's pose pulled the
+  // limbs off their silhouettes (measured in issue 5's note of 2026-12-18).
   double texture = 0.0;
   // Regularisers (per canonical unit, scaled to pixels; per radian for rotations).
   double rigidity = 0.5;
