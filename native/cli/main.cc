@@ -116,6 +116,7 @@ struct CommonArgs {
   int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
   double merge_threshold = 0.95, rest_prior = 0;
   double texture = s3o::FineOptions::default_energy().texture;
+  double limb_plane = s3o::FineOptions::default_energy().limb_plane;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::SegmentationOptions segmentation_options() const {
@@ -158,6 +159,7 @@ struct CommonArgs {
     o.skeleton_update.merge_threshold = merge_threshold;
     o.fine.energy.rest_prior = rest_prior;
     o.fine.energy.texture = texture;
+    o.fine.energy.limb_plane = limb_plane;
     o.learn_skeleton = !no_skeleton_update;
     o.masks_from_box = !box.empty();
     if (epochs >= 0) o.fine.epochs = epochs;
@@ -191,6 +193,10 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--texture", a.texture,
                   "weight of the vertex colours against the frames in the joint solve (pixels "
                   "per unit of colour difference; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--limb-plane", a.limb_plane,
+                  "hold the mirrored limbs' joints to bending in the body's plane of symmetry in "
+                  "the joint solve (pixels per radian of rotation out of it; 0 = off)")
       ->capture_default_str();
   cmd->add_option("--epochs", a.epochs, "E-steps of the joint solve (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,

@@ -101,7 +101,8 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert r.returncode == 2 and "nosuch" in r.stderr
 
 
-@pytest.mark.parametrize("section,setting", [("rest-prior", "--rest-prior 4"), ("no-texture", "--texture 0")])
+@pytest.mark.parametrize("section,setting", [("rest-prior", "--rest-prior 4"), ("no-texture", "--texture 0"),
+                                             ("no-limb-plane", "--limb-plane 0")])
 def test_a_variant_section_runs_every_clip_with_its_setting(tmp_path, section, setting):
     _, text, col = bench_on_a_plate(tmp_path, section)
     assert f"<!-- bench:{section} -->" in text and setting in text

@@ -235,16 +235,19 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
             "--out", tmp_path / "neg", "--rest-prior", -1)
     expect_clear_error(r, "rest_prior")
     assert not (tmp_path / "neg").exists()
-    # the texture term is on by default, can be turned off, and a negative weight is named
-    assert meta["settings"]["texture"] > 0
+    # the texture term and the limb-plane prior are on by default, can be turned off, and a
+    # negative weight is named
+    assert meta["settings"]["texture"] > 0 and meta["settings"]["limb_plane"] > 0
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0)
+            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0)
     assert r.returncode == 0, r.stderr
-    assert json.loads((tmp_path / "plain" / "reconstruction.json").read_text())["settings"]["texture"] == 0
-    r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--out", tmp_path / "neg", "--texture", -1)
-    expect_clear_error(r, "texture")
-    assert not (tmp_path / "neg").exists()
+    plain = json.loads((tmp_path / "plain" / "reconstruction.json").read_text())["settings"]
+    assert plain["texture"] == 0 and plain["limb_plane"] == 0
+    for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane")):
+        r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+                "--out", tmp_path / "neg", flag, -1)
+        expect_clear_error(r, name)
+        assert not (tmp_path / "neg").exists()
     # Ctrl-C during the fine phase: exit 130, no bundle replaced or half-written
     import signal
     import time

@@ -84,6 +84,26 @@ inline ResidualBlock make_rotation_rest_residual(double* a, double weight) {
   return block;
 }
 
+// The limb-plane prior: a limb bone's rotation out of the body's plane of symmetry (z = 0 in
+// canonical space, ArticulatedModel::symmetric_bones' mirror), r = weight * (a_x, a_y):
+// bending about z is free, abduction and twist are not.
+struct RotationPlaneCost {
+  double weight = 1.0;
+  template <typename T>
+  bool operator()(const T* a, T* r) const {
+    r[0] = T(weight) * a[0];
+    r[1] = T(weight) * a[1];
+    return true;
+  }
+};
+
+inline ResidualBlock make_rotation_plane_residual(double* a, double weight) {
+  ResidualBlock block;
+  block.cost.reset(new ceres::AutoDiffCostFunction<RotationPlaneCost, 2, 3>(new RotationPlaneCost{weight}));
+  block.parameters = {a};
+  return block;
+}
+
 enum class MotionBlock { kTranslation, kRotation };
 
 // The residual on the blocks of consecutive frames: first order when c is null, second

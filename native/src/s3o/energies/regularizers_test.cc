@@ -144,5 +144,20 @@ TEST(EnergiesMotionSmoothness, TheRestPriorIsTheRotationFromTheCanonicalPose) {
   EXPECT_TRUE(testing::jacobians_match_central_differences(*rest.cost, rest.parameters));
 }
 
+TEST(EnergiesMotionSmoothness, TheLimbPlanePriorIsTheRotationOutOfThePlaneOfSymmetry) {
+  double a[3] = {0, 0, 0.5};  // bending in the plane z = 0 is free
+  ResidualBlock plane = make_rotation_plane_residual(a, 4.0);
+  double r[2];
+  ASSERT_TRUE(plane.cost->Evaluate(plane.parameters.data(), r, nullptr));
+  EXPECT_EQ(r[0], 0);
+  EXPECT_EQ(r[1], 0);
+  EXPECT_TRUE(testing::jacobians_match_central_differences(*plane.cost, plane.parameters));
+  a[0] = 0.2, a[1] = -0.1;
+  ASSERT_TRUE(plane.cost->Evaluate(plane.parameters.data(), r, nullptr));
+  EXPECT_NEAR(r[0], 0.8, 1e-12);
+  EXPECT_NEAR(r[1], -0.4, 1e-12);
+  EXPECT_TRUE(testing::jacobians_match_central_differences(*plane.cost, plane.parameters));
+}
+
 }  // namespace
 }  // namespace s3o

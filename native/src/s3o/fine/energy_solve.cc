@@ -177,6 +177,7 @@ void EnergyOptions::Check() const {
   nonneg(smooth_rotation, "smooth_rotation");
   nonneg(bone_velocity, "bone_velocity");
   nonneg(rest_prior, "rest_prior");
+  nonneg(limb_plane, "limb_plane");
   nonneg(focal_prior, "focal_prior");
   require(rigidity_lambda > 0 && std::isfinite(rigidity_lambda), "rigidity_lambda must be positive");
   require(symmetry_max_distance > 0 && symmetry_max_distance <= 1,
@@ -480,6 +481,12 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
   }
 
   // Temporal smoothness of the motion.
+  // The limbs' bones: both bones of every mirrored pair.
+  std::vector<int> limb_bones;
+  if (options.limb_plane > 0)
+    for (const auto& pair : state.symmetric_bones)
+      for (int bone : pair)
+        if (bone > 0 && bone < B) limb_bones.push_back(bone);
   if (request.smoothness) {
     for (int k = 0; k < K; ++k) {
       const int t = frames[k];
@@ -500,6 +507,9 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
       if (options.rest_prior > 0 && bones_move(t))
         for (int bone = 1; bone < B; ++bone)
           make_rotation_rest_residual(state.poses[t].rotation_block(bone), options.rest_prior).add_to(&problem);
+      if (bones_move(t))
+        for (int bone : limb_bones)
+          make_rotation_plane_residual(state.poses[t].rotation_block(bone), options.limb_plane).add_to(&problem);
       if (has_next && options.bone_velocity > 0 && (bones_move(t) || bones_move(t + 1)))
         for (int bone = 1; bone < B; ++bone)
           make_motion_smoothness_residual(MotionBlock::kRotation, state.poses[t].rotation_block(bone),

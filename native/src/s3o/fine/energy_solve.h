@@ -160,6 +160,15 @@ struct EnergyOptions {
   // the fit for steadier limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 52.4 -> 59.5,
   // PCK-T dog 77.5 -> 74.6, creature-s2 81.2 -> 80.5).
   double rest_prior = 0.0;
+  // The limb-plane prior: each mirrored bone (FitState::symmetric_bones; a section the
+  // M-step added on one side only has no partner and is left free) bends freely in the
+  // body's plane of symmetry, z = 0 in canonical space, and its rotation out of it
+  // (abduction and twist, which a side view hardly sees) costs limb_plane pixels per
+  // radian. Without it the rendered creature's legs splayed and crossed in depth while
+  // their silhouettes fitted. Set for the joint solve (FineOptions::default_energy, docs/BENCHMARKS.md's
+  // no-limb-plane section); the tracking's stays 0: there, where a frame is fitted alone
+  // from its neighbour, it cost the fit (issue 6's note of 2026-12-18).
+  double limb_plane = 0.0;
   double focal_prior = 100.0;       // residual weight * relative focal change
   LossOptions silhouette_loss{"huber", 8.0};
   LossOptions flow_loss{"cauchy", 2.0};

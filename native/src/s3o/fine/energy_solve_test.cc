@@ -121,6 +121,54 @@ TEST(FineEnergySolve, TheRestPriorTurnsBackWhatTheFootageDoesNotSee) {
   EXPECT_THROW(bad.Check(), InputError);
 }
 
+// A leg twisted about its own axis has turned out of the body's plane of symmetry, which the
+// silhouette hardly sees; the limb-plane prior turns it back. A leg the footage shows bent
+// in the plane is found bent: the prior leaves that to the footage.
+TEST(FineEnergySolve, TheLimbPlanePriorHoldsALegToBendingInThePlane) {
+  const ArticulatedModel truth = quadruped_model(1);
+  const Observations obs = make_observations(render_footage(truth), Flow{});
+  const FitState start = make_fit_state(truth);
+  ASSERT_FALSE(start.symmetric_bones.empty());
+  const int leg = start.symmetric_bones[0][0];
+  int blocks_without = 0, blocks_with = 0;
+  auto twist_left = [&](const FitState& state, double weight, int* blocks) {
+    EnergyOptions e;
+    e.limb_plane = weight;
+    return testing::solved_twist(state, obs, e, leg, 0.4, blocks);
+  };
+  const double without = twist_left(start, 0, &blocks_without), with = twist_left(start, 20, &blocks_with);
+  EXPECT_GT(without, 0.1) << "the silhouette alone should see little of a twist";
+  EXPECT_LT(with, 0.25 * without) << without;
+  EXPECT_EQ(blocks_with - blocks_without, 2 * static_cast<int>(start.symmetric_bones.size()));
+
+  // Bending in the plane is left to the footage: a leg the footage shows bent about z is
+  // found bent (without the prior, the single frame's fit wanders off out of the plane).
+  ArticulatedModel bent = truth;
+  bent.poses[0].rotations.row(leg) << 0, 0, 0.3;
+  const Observations bent_obs = make_observations(render_footage(bent), Flow{});
+  auto bend = [&](double weight) {
+    EnergyOptions e;
+    e.limb_plane = weight;
+    return testing::solved_rotation(start, bent_obs, e, leg, Eigen::Vector3d::Zero());
+  };
+  const Eigen::Vector3d free = bend(0), held = bend(20);
+  const Eigen::Vector3d true_bend(0, 0, 0.3);
+  EXPECT_LT((held - true_bend).norm(), 0.1) << held.transpose();
+  EXPECT_LT((held - true_bend).norm(), (free - true_bend).norm()) << free.transpose();
+
+  // Only the mirrored bones are held: one block per bone of a pair and moving frame.
+  FitState one_pair = start;
+  one_pair.symmetric_bones.resize(1);
+  twist_left(one_pair, 0, &blocks_without);
+  twist_left(one_pair, 20, &blocks_with);
+  EXPECT_EQ(blocks_with - blocks_without, 2);
+  EXPECT_GT(FineOptions::default_energy().limb_plane, 0);
+  EXPECT_EQ(FineOptions::default_tracking().energy.limb_plane, 0);
+  EnergyOptions bad;
+  bad.limb_plane = -1;
+  EXPECT_THROW(bad.Check(), InputError);
+}
+
 TEST(FineEnergySolve, UnusableFramesAndEmptyRequests) {
   const ArticulatedModel truth = quadruped_model(2);
   Footage footage = render_footage(truth);

@@ -18,7 +18,8 @@ namespace s3o {
 TrackingOptions FineOptions::default_tracking() {
   TrackingOptions t;
   t.energy = default_energy();
-  t.energy.texture = 0;  // EnergyOptions::texture: the joint solve's only
+  t.energy.texture = 0;     // EnergyOptions::texture: the joint solve's only
+  t.energy.limb_plane = 0;  // EnergyOptions::limb_plane: likewise
   return t;
 }
 
@@ -42,6 +43,8 @@ EnergyOptions FineOptions::default_energy() {
   // across the clip, where the flow between neighbours lets it slide (docs/BENCHMARKS.md:
   // dog PCK-T over three mesh sizes 74.8 -> 76.9).
   e.texture = 10.0;
+  // The mirrored limbs bend in the body's plane of symmetry (EnergyOptions::limb_plane).
+  e.limb_plane = 15.0;
   return e;
 }
 

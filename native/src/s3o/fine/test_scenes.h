@@ -163,13 +163,12 @@ inline int bone_named(const Skeleton& s, const std::string& prefix) {
   return -1;
 }
 
-// Frame 0 of `state` with bone `bone` twisted about its own axis by `angle` radians, then
-// three rounds of solve_energy on frame 0's whole motion: returns the twist left (the
-// bone's rotation angle) and, when `blocks` is given, the first round's residual blocks.
-inline double solved_twist(FitState state, const Observations& obs, const EnergyOptions& energy, int bone,
-                           double angle, int* blocks = nullptr) {
-  const Bone& b = state.skeleton.bones.at(bone);
-  state.poses[0].rotations.row(bone) = (angle * (b.tail - b.head).normalized()).transpose();
+// Frame 0 of `state` with bone `bone` turned by the angle-axis `rotation`, then three
+// rounds of solve_energy on frame 0's whole motion: returns the bone's rotation left and,
+// when `blocks` is given, the first round's residual blocks.
+inline Eigen::Vector3d solved_rotation(FitState state, const Observations& obs, const EnergyOptions& energy,
+                                       int bone, const Eigen::Vector3d& rotation, int* blocks = nullptr) {
+  state.poses[0].rotations.row(bone) = rotation.transpose();
   SolveRequest request;
   request.frames = {0};
   request.motion = {FrameMotion::kFull};
@@ -178,7 +177,15 @@ inline double solved_twist(FitState state, const Observations& obs, const Energy
     const SolveReport r = solve_energy(state, obs, energy, request);
     if (round == 0 && blocks) *blocks = r.residual_blocks;
   }
-  return state.poses[0].rotations.row(bone).norm();
+  return state.poses[0].rotations.row(bone).transpose();
+}
+
+// As solved_rotation, with bone `bone` twisted about its own axis by `angle` radians:
+// returns the twist left (the bone's rotation angle).
+inline double solved_twist(const FitState& state, const Observations& obs, const EnergyOptions& energy, int bone,
+                           double angle, int* blocks = nullptr) {
+  const Bone& b = state.skeleton.bones.at(bone);
+  return solved_rotation(state, obs, energy, bone, angle * (b.tail - b.head).normalized(), blocks).norm();
 }
 
 }  // namespace s3o::testing

@@ -113,6 +113,7 @@ json phase_settings(const PhaseOptions& o) {
   s["merge_threshold"] = o.skeleton_update.merge_threshold;
   s["rest_prior"] = o.fine.energy.rest_prior;
   s["texture"] = o.fine.energy.texture;
+  s["limb_plane"] = o.fine.energy.limb_plane;
   s["upsample_epoch"] = o.upsample_epoch;
   return s;
 }
