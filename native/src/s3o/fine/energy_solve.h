@@ -157,8 +157,8 @@ struct EnergyOptions {
   // The CLI's --rest-prior sets it for the joint solve (FineOptions::energy) only; the
   // frame-by-frame tracking's stays 0, since there it held the legs from their silhouettes
   // (at 10, creature-s2 PCK-T 80.4 -> 76.0 at --threads 1). Off by default, as it trades
-  // the fit for steadier limbs (docs/BENCHMARKS.md, at 4: F@2% horse-gallop 52.4 -> 59.5,
-  // PCK-T dog 77.5 -> 74.6, creature-s2 81.2 -> 80.5).
+  // the fit for steadier limbs (docs/BENCHMARKS.md, at 4 and without the limb-plane prior:
+  // F@2% horse-gallop 52.4 -> 59.5, PCK-T dog 77.5 -> 74.6, creature-s2 81.2 -> 80.5).
   double rest_prior = 0.0;
   // The limb-plane prior: each mirrored bone (FitState::symmetric_bones; a section the
   // M-step added on one side only has no partner and is left free) bends freely in the
