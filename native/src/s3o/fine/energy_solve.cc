@@ -480,13 +480,14 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
     }
   }
 
-  // Temporal smoothness of the motion.
-  // The limbs' bones: both bones of every mirrored pair.
+  // The bones the limb-plane prior holds: both bones of every mirrored pair.
   std::vector<int> limb_bones;
   if (options.limb_plane > 0)
     for (const auto& pair : state.symmetric_bones)
       for (int bone : pair)
         if (bone > 0 && bone < B) limb_bones.push_back(bone);
+
+  // Temporal smoothness of the motion, and the priors on the bones' rotations.
   if (request.smoothness) {
     for (int k = 0; k < K; ++k) {
       const int t = frames[k];
