@@ -165,9 +165,9 @@ struct EnergyOptions {
   // body's plane of symmetry, z = 0 in canonical space, and its rotation out of it
   // (abduction and twist, which a side view hardly sees) costs limb_plane pixels per
   // radian. Without it the rendered creature's legs splayed and crossed in depth while
-  // their silhouettes fitted. Set for the joint solve (FineOptions::default_energy, docs/BENCHMARKS.md's
-  // no-limb-plane section); the tracking's stays 0: there, where a frame is fitted alone
-  // from its neighbour, it cost the fit (issue 6's note of 2026-12-18).
+  // their silhouettes fitted. Set for the joint solve (FineOptions::default_energy;
+  // docs/BENCHMARKS.md's no-limb-plane section); the tracking's stays 0: there, where a
+  // frame is fitted alone from its neighbour, it cost the fit (issue 6's note of 2026-12-18).
   double limb_plane = 0.0;
   double focal_prior = 100.0;       // residual weight * relative focal change
   LossOptions silhouette_loss{"huber", 8.0};
