@@ -17,6 +17,8 @@ OPTIONAL_KWARGS = {
     "mesh_vertices": ("mesh_vertices", "vertices", "mesh_resolution"),
     "merge_threshold": ("merge_threshold", "t_o"),
     "rest_prior": ("rest_prior",),
+    "texture": ("texture",),
+    "limb_plane": ("limb_plane",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
 BASE_KWARGS = ("working_size", "fps", "flow", "threads")
@@ -87,7 +89,7 @@ def settings_for(phase, settings):
     if phase != "preprocess":
         keys.append("mesh_vertices")
     if phase in ("fine", "reconstruct"):
-        keys += ["merge_threshold", "rest_prior"]
+        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane"]
     return {k: settings.get(k) for k in keys}
 
 

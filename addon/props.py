@@ -54,6 +54,14 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Rest Prior", default=0.0, min=0.0, max=100.0, precision=1,
         description="Hold each bone near its rest pose where the footage does not show it move "
                     "(steadier legs at some cost in fit; 0 is off, 4 is a moderate hold)")
+    texture: FloatProperty(
+        name="Texture", default=10.0, min=0.0, max=1000.0, precision=1,
+        description="Weight of the footage's colours in the motion and shape fit, which tracks "
+                    "what the outline cannot show (a turning head); 0 is off")
+    limb_plane: FloatProperty(
+        name="Limb Plane", default=15.0, min=0.0, max=1000.0, precision=1,
+        description="Hold the mirrored limbs to bending in the body's plane of symmetry, which the "
+                    "outline of a side view cannot see; 0 is off")
     threads: IntProperty(name="Threads", default=0, min=0, max=256,
                          description="Worker threads for the native phases; 0 uses every core")
     bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
@@ -72,7 +80,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         return {"working_size": self.working_size, "fps": self.fps if self.fps > 0 else None,
                 "flow": self.flow, "threads": self.threads, "mesh_vertices": self.mesh_vertices,
                 "merge_threshold": round(self.merge_threshold, 4),
-                "rest_prior": round(self.rest_prior, 4)}
+                "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),
+                "limb_plane": round(self.limb_plane, 4)}
 
 
 def draw_native_status(layout, st):

@@ -63,6 +63,8 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         col.prop(s, "mesh_vertices", text="Vertices")
         col.prop(s, "merge_threshold", text="Granularity t_o")
         col.prop(s, "rest_prior", text="Rest Prior")
+        col.prop(s, "texture", text="Texture")
+        col.prop(s, "limb_plane", text="Limb Plane")
         col.prop(s, "threads")
         grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
         for ident, label, _ in PHASE_ITEMS:

@@ -82,7 +82,7 @@ def body(c):
                              "('preprocess', 'coarse', 'fine')))"], capture_output=True, text=True)
         has_phases = "PHASES True" in r0.stdout
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
-                                "--merge-threshold", "0.9", "--rest-prior", "1",
+                                "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
                                 "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
@@ -92,7 +92,8 @@ def body(c):
                  glob.glob(os.path.join(out, "s3o_cache", "**", "reconstruction.json"), recursive=True)]
         fine = [m["settings"] for m in metas if "fine_s" in m.get("phases", {})]
         c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
-                fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160,
+                fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160 and
+                fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0,
                 f"the settings reach the native fine phase: {fine}")
         progress = [ln for ln in said if "%" in ln]
         c.check(len(progress) >= 2, f"progress lines printed: {progress[:5]}")
@@ -136,6 +137,8 @@ def body(c):
         ["--no-such-option"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--glb", "x.obj"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--rest-prior", "-1"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--limb-plane", "-1"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--texture", "2000"],
     ]
     # Two through Blender (the exit code must survive it), the rest in this process (same code,
     # without a Blender start each).

@@ -114,7 +114,7 @@ struct CommonArgs {
   bool quiet = false, json_output = false;
   // Phase settings.
   int canonical_frame = -1, mesh_vertices = 2000, epochs = -1;
-  double merge_threshold = 0.95, rest_prior = 0;
+  double merge_threshold = s3o::SkeletonUpdateOptions().merge_threshold, rest_prior = 0;
   double texture = s3o::FineOptions::default_energy().texture;
   double limb_plane = s3o::FineOptions::default_energy().limb_plane;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;

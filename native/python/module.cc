@@ -275,7 +275,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.coarse.canonical.frame = get("canonical_frame", -1);
   o.coarse.mesh.target_vertices = get("mesh_vertices", 2000);
   o.coarse.lift.symmetry = get("symmetry", true);
-  o.skeleton_update.merge_threshold = get("merge_threshold", 0.95);
+  o.skeleton_update.merge_threshold = get("merge_threshold", o.skeleton_update.merge_threshold);
   o.fine.energy.rest_prior = get("rest_prior", 0.0);
   o.fine.energy.texture = get("texture", o.fine.energy.texture);
   o.fine.energy.limb_plane = get("limb_plane", o.fine.energy.limb_plane);

@@ -238,6 +238,8 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     # the texture term and the limb-plane prior are on by default, can be turned off, and a
     # negative weight is named
     assert meta["settings"]["texture"] > 0 and meta["settings"]["limb_plane"] > 0
+    # t_o defaults to the library's 0.95, which the add-on and scripts/batch.py show too
+    assert meta["settings"]["merge_threshold"] == 0.95
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
             "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0)
     assert r.returncode == 0, r.stderr
