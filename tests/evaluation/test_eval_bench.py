@@ -135,3 +135,23 @@ def test_scaling_links_the_first_frames(tmp_path):
     assert (tmp_path / "part" / "frames" / "00002.png").read_text() == "frames 2"
     with pytest.raises(RuntimeError, match="fewer than 9"):
         scaling.first_frames(clipmod.Clip("clip", "rendered", str(src)), 9, str(tmp_path / "part"))
+
+
+def test_granularity_runs_each_threshold_and_says_whether_the_count_falls(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "granularity")
+    assert "<!-- bench:granularity -->" in text
+    logs = sorted(p.read_text() for p in (tmp_path / "cache" / "runs").glob("granularity-plate-*/reconstruct.log"))
+    assert len(logs) == 4
+    for setting in ("--merge-threshold 0.99", "--merge-threshold 0.95", "--merge-threshold 0.90",
+                    "--no-skeleton-update"):
+        assert sum(setting in log for log in logs) == 1, setting
+    # the stand-in writes the same bundle, without bones, whatever t_o: the count does not fall
+    verdict = next(l for l in text.splitlines() if l.startswith("| plate |") and "/" in l.split("|")[2])
+    assert [c.strip() for c in verdict.strip("|").split("|")][1:] == ["0 / 0 / 0", "no"]
+
+
+def test_granularity_falls_only_when_every_step_drops():
+    from s3o_bench.sections import granularity
+    assert granularity.falls([18, 15, 7]) == "yes"
+    assert granularity.falls([18, 18, 15]) == "no"
+    assert granularity.falls([18, None, 15]) == "—"

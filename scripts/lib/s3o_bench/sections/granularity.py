@@ -1,6 +1,7 @@
-"""Benchmark section: the skeleton's granularity (issue 6). `s3o reconstruct` on dog with the
-merge threshold t_o at 0.99, 0.95 and 0.90 (the paper's Figure 7), and without the M-step:
-bones, joints, PCK-T and mIoU of each."""
+"""Benchmark section: the skeleton's granularity (issue 6). `s3o reconstruct` on dog,
+horsejump-high and horse-gallop with the merge threshold t_o at 0.99, 0.95 and 0.90 (the paper's
+Figure 7), and without the M-step: bones, joints, PCK-T, mIoU and F@2% of each, and per clip
+whether the bone count falls as t_o falls."""
 import json
 import os
 
@@ -12,38 +13,62 @@ from .. import pipeline
 from ..table import fmt, markdown
 
 NAME = "granularity"
-TITLE = "Skeleton granularity: the merge threshold t_o on dog, and no M-step (issue 6)"
+TITLE = "Skeleton granularity: the merge threshold t_o on three clips, and no M-step (issue 6)"
 ORDER = 30
 
-CLIP = "dog"
-SETTINGS = [("t_o 0.99", ["--merge-threshold", "0.99"]), ("t_o 0.95 (default)", ["--merge-threshold", "0.95"]),
-            ("t_o 0.90", ["--merge-threshold", "0.90"]), ("no M-step", ["--no-skeleton-update"])]
+# Two real clips and the rendered one with a captured mesh (--clips replaces them).
+CLIPS = ["dog", "horsejump-high", "horse-gallop"]
+THRESHOLDS = [("t_o 0.99", "0.99"), ("t_o 0.95 (default)", "0.95"), ("t_o 0.90", "0.90")]
+SETTINGS = ([(label, ["--merge-threshold", t]) for label, t in THRESHOLDS]
+            + [("no M-step", ["--no-skeleton-update"])])
 
 
-def run(args):
-    clip = clipmod.resolve([CLIP], args.cache)[0]
-    if clip.problem:
-        return f"Not measured: {clip.problem}\n"
-    cli = pipeline.detect(args.s3o)
-    rows = []
+def falls(counts):
+    """Whether the bone counts of t_o 0.99, 0.95, 0.90 (in that order) fall at every step:
+    "yes", "no" or "—" when one is missing."""
+    if len(counts) != len(THRESHOLDS) or any(c is None for c in counts):
+        return "—"
+    return "yes" if all(a > b for a, b in zip(counts, counts[1:])) else "no"
+
+
+def clip_rows(args, clip, cli):
+    """The rows of one clip (one per setting) and its bone counts at the thresholds."""
+    rows, counts = [], []
     for label, extra in SETTINGS:
-        print(f"bench: granularity: {CLIP}, {label}", flush=True)
+        print(f"bench: granularity: {clip.name}, {label}", flush=True)
         slug = label.split(" (")[0].replace(" ", "-")
-        run = pipeline.run_clip(clip, args.s3o, cli, os.path.join(args.cache, "runs", f"granularity-{slug}"),
+        run = pipeline.run_clip(clip, args.s3o, cli,
+                                os.path.join(args.cache, "runs", f"granularity-{clip.slug}-{slug}"),
                                 args.threads, args.timeout, extra=extra)
-        ev, bones, joints = {}, None, None
+        ev, bones, joints, status = {}, None, None, run.status
         if run.bundle:
             try:
                 ev = evaluate(run.bundle, clip.data_dir)
             except InputError as e:
-                run.status = f"bundle not evaluable: {e}"
+                status = f"bundle not evaluable: {e}"
             meta = json.load(open(os.path.join(run.bundle, "reconstruction.json")))
             bones = len(meta.get("bones", []))
             joints = len({tuple(round(x, 6) for x in b["head"]) for b in meta.get("bones", [])})
-        rows.append([label, " ".join(extra), run.status, fmt(bones), fmt(joints), fmt(ev.get("PCK-T")),
-                     fmt(ev.get("mIoU"), 3), fmt(run.wall_s)])
-    table = markdown(["setting", "arguments", "status", "bones", "joints (distinct heads)", "PCK-T", "mIoU",
-                      "total s"], rows)
-    return (f"`s3o reconstruct --threads {args.threads}` on {CLIP} with a fresh cache per run, evaluated by "
+        if extra[0] == "--merge-threshold":
+            counts.append(bones)
+        rows.append([clip.name, label, " ".join(extra), status, fmt(bones), fmt(joints), fmt(ev.get("PCK-T")),
+                     fmt(ev.get("mIoU"), 3), fmt(ev.get("F@2%")), fmt(run.wall_s)])
+    return rows, counts
+
+
+def run(args):
+    cli = pipeline.detect(args.s3o)
+    rows, verdicts = [], []
+    for clip in clipmod.resolve(args.clips or CLIPS, args.cache, args.rerender):
+        if clip.problem:
+            verdicts.append([clip.name, "—", clip.problem])
+            continue
+        r, counts = clip_rows(args, clip, cli)
+        rows += r
+        verdicts.append([clip.name, " / ".join(fmt(c) for c in counts), falls(counts)])
+    table = markdown(["clip", "setting", "arguments", "status", "bones", "joints (distinct heads)", "PCK-T",
+                      "mIoU", "F@2%", "total s"], rows)
+    summary = markdown(["clip", "bones at t_o 0.99 / 0.95 / 0.90", "falls at every step"], verdicts)
+    return (f"`s3o reconstruct --threads {args.threads}` with a fresh cache per run, evaluated by "
             "`scripts/evaluate`. The bone count must fall as t_o falls; the learned skeleton must not make "
-            "PCK-T and mIoU worse than no M-step.\n\n" + table + "\n")
+            "PCK-T and mIoU worse than no M-step.\n\n" + table + "\n\n" + summary + "\n")
