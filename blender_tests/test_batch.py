@@ -158,6 +158,10 @@ def body(c):
         errors = [ln for ln in err.getvalue().splitlines() if ln.startswith("batch: error:")]
         c.check(rc == 2 and one_sentence(errors), f"bad arguments {args}: rc {rc}, {errors}")
     c.check(not os.path.exists(os.path.join(tmp, "x.blend")), "no output from bad arguments")
+    # The defaults repeat the library's (tests/native/test_cli.py pins the same numbers).
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
+    c.check((a.merge_threshold, a.texture, a.limb_plane) == (0.95, 10.0, 15.0),
+            f"t_o, texture and limb plane default to the library's: {a}")
     common.rmtree(tmp)
 
 

@@ -236,9 +236,10 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     expect_clear_error(r, "rest_prior")
     assert not (tmp_path / "neg").exists()
     # the texture term and the limb-plane prior are on by default, can be turned off, and a
-    # negative weight is named
-    assert meta["settings"]["texture"] > 0 and meta["settings"]["limb_plane"] > 0
-    # t_o defaults to the library's 0.95, which the add-on and scripts/batch.py show too
+    # negative weight is named. The defaults are the library's, which the add-on's panel and
+    # scripts/batch.py repeat (their tests pin the same numbers): t_o 0.95, texture 10, limb
+    # plane 15.
+    assert meta["settings"]["texture"] == 10 and meta["settings"]["limb_plane"] == 15
     assert meta["settings"]["merge_threshold"] == 0.95
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
             "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0)
