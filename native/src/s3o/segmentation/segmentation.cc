@@ -288,7 +288,9 @@ Leg leg_of(const std::vector<cv::Mat>& frames, const Plan& plan, int from, int t
 // lose parts the footage does not hold well (a shaded belly, dark trousers), so the
 // returned mask is taken only when it overlaps the box's by `round_trip_overlap` (the
 // same subject) and stands out more from the rest of the box in motion against the
-// background, the test that chose among the box segmentation's restarts.
+// background, the test that chose among the box segmentation's restarts, by
+// `round_trip_margin`: a round trip also drops legs planted on the ground, which move as
+// the background does, and the mask without them stands out a little more.
 cv::Mat round_trip(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
                    const cv::Mat& key, const SegmentationOptions& o, const cv::Mat& motion,
                    const Progress& progress) {
@@ -302,7 +304,9 @@ cv::Mat round_trip(const std::vector<cv::Mat>& frames, const Plan& plan, int k,
   const cv::Mat home = propagate(back.frames, back.plan, 0, far, o, progress.sub(0.5, 1), 0,
                                  "checking the marked frame's mask: back to frame " + std::to_string(k)).back();
   if (overlap(home, key) < o.round_trip_overlap) return key;
-  return most_moving({key, home}, motion, plan.box) == 1 ? home : key;
+  return motion_contrast(motion, home, plan.box) > motion_contrast(motion, key, plan.box) + o.round_trip_margin
+             ? home
+             : key;
 }
 
 // A second pass from the far end of the footage: propagation grows a mask badly where
@@ -439,6 +443,8 @@ void SegmentationOptions::Check() const {
           "the round trip must be between 0 (off) and 1000 frames, not " + std::to_string(round_trip));
   require(round_trip_overlap >= 0 && round_trip_overlap <= 1,
           "the round trip's least overlap with the box's mask must be in [0, 1]");
+  require(round_trip_margin >= 0 && std::isfinite(round_trip_margin),
+          "the round trip's margin in motion must be a number of at least 0");
   require(second_pass_grow >= 0 && second_pass_grow <= 2 && std::isfinite(second_pass_grow),
           "the second pass's growth of the far end's box must be in [0, 2] of its size");
   require(second_pass_margin >= 0 && std::isfinite(second_pass_margin),
@@ -636,7 +642,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
                 o.flow_consistency, o.motion_stray, o.window_anchor, o.background_weight};
   j["recover"] = {o.recover, o.lost_fraction, o.recover_search, o.recover_motion_weight,
                   o.recover_bias, o.emerge_evidence, o.emerge_reach, o.emerge_below};
-  j["round_trip"] = {o.round_trip, o.round_trip_overlap};
+  j["round_trip"] = {o.round_trip, o.round_trip_overlap, o.round_trip_margin};
   j["second_pass"] = {o.second_pass, o.second_pass_grow, o.second_pass_overlap, o.second_pass_margin};
   j["seed"] = o.seed;
   return j.dump();

@@ -7,8 +7,8 @@
 //    least like its surroundings, with motion against the background as a second cue;
 //    restarted from several k-means seeds, the result that moves most kept; then carried
 //    some frames away and back by step 2, the mask that returns kept instead when it
-//    moves more (a subject split by a post on the marked frame comes back whole once it
-//    has passed it).
+//    moves more by a margin (a subject split by a post on the marked frame comes back
+//    whole once it has passed it).
 // 2. Propagation frame by frame in both directions from the marked frame
 //    (segmentation/propagation.h): the neighbour's mask warped by the optical flow
 //    (flow/flow.h) as a shape prior, local colour models along the outline (after Video
@@ -126,9 +126,15 @@ struct SegmentationOptions {
   // The marked frame's mask checked by a round trip (segmentation.cc round_trip): carried
   // this many frames away and back, the returned mask kept in its place when it overlaps
   // it by `round_trip_overlap` (IoU) and its subject moves more against the rest of the
-  // box (box_segmentation.h most_moving). 0 = off.
+  // box by `round_trip_margin` (box_segmentation.h motion_contrast). 0 = off. The second
+  // pass's fresh mask is checked the same way.
   int round_trip = 15;
   double round_trip_overlap = 0.5;
+  // Legs planted on the ground move as the background does, so a mask that lost them
+  // stands out a little more in motion: a returned mask must stand out by this much more
+  // (dog's second pass: 4.29 against 4.26 for the fresh mask that kept its hind legs;
+  // where the round trip rightly drops clutter, by 0.1 to 0.7).
+  double round_trip_margin = 0.05;
   // A second pass from the far end of the footage (segmentation.cc second_pass): that
   // frame segmented afresh in the box of its propagated mask grown by `second_pass_grow`
   // of its size each side, carried back to the marked frame, and on each frame where the

@@ -88,6 +88,13 @@ TEST(Segmentation, ARoundTripFindsThePartBeyondAPost) {
   o.round_trip_overlap = 0.95;
   const auto refused = segment_video(clip.frames, size, o);
   EXPECT_EQ(cv::countNonZero(refused[0] != plain[0]), 0);
+  // Nor is one that stands out by less than round_trip_margin more than the box's: the
+  // whole subject stands out here by far less than 100 units of the motion cue (whose
+  // values are clamped to [-2, 4]), so the box's mask stays.
+  o.round_trip_overlap = SegmentationOptions().round_trip_overlap;
+  o.round_trip_margin = 100;
+  const auto unmoved = segment_video(clip.frames, size, o);
+  EXPECT_EQ(cv::countNonZero(unmoved[0] != plain[0]), 0);
 }
 
 // A still camera and a subject in the background's own colours, the motion cues off (as
@@ -242,6 +249,7 @@ TEST(Segmentation, BadSettingsAreNamed) {
       {[](SegmentationOptions& o) { o.window_anchor = 1; }, "window anchor"},
       {[](SegmentationOptions& o) { o.round_trip = -1; }, "round trip must be"},
       {[](SegmentationOptions& o) { o.round_trip_overlap = 1.5; }, "round trip's least overlap"},
+      {[](SegmentationOptions& o) { o.round_trip_margin = -0.1; }, "round trip's margin"},
       {[](SegmentationOptions& o) { o.background_weight = -1; }, "background subtraction weight"},
       {[](SegmentationOptions& o) { o.second_pass_grow = -0.1; }, "second pass's growth"},
       {[](SegmentationOptions& o) { o.second_pass_margin = -1; }, "second pass's margin"},
@@ -337,6 +345,7 @@ TEST(Segmentation, FingerprintFollowsTheSettings) {
       {[](SegmentationOptions& o) { o.second_pass_margin = 0.3; }, "second_pass_margin"},
       {[](SegmentationOptions& o) { o.round_trip = 0; }, "round_trip"},
       {[](SegmentationOptions& o) { o.round_trip_overlap = 0.7; }, "round_trip_overlap"},
+      {[](SegmentationOptions& o) { o.round_trip_margin = 0.2; }, "round_trip_margin"},
   };
   for (const auto& [change, name] : changes) {
     SegmentationOptions b = a;
