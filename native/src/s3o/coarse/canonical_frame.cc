@@ -94,9 +94,14 @@ int most_paired_frame(const std::vector<int>& pairs, const CanonicalFrameChoice&
     throw Error("most_paired_frame: " + std::to_string(pairs.size()) + " pair counts for " +
                 std::to_string(choice.ratios.size()) + " frames");
   int best = -1;
-  for (int t = 0; t < static_cast<int>(pairs.size()); ++t) {
+  for (int t : choice.candidates) {
+    if (t < 0 || t >= static_cast<int>(pairs.size()))
+      throw Error("most_paired_frame: candidate " + std::to_string(t) + " is not one of the " +
+                  std::to_string(pairs.size()) + " frames");
     if (pairs[t] <= 0) continue;
-    if (best < 0 || pairs[t] > pairs[best] || (pairs[t] == pairs[best] && choice.ratios[t] > choice.ratios[best]))
+    if (best < 0 || pairs[t] > pairs[best] ||
+        (pairs[t] == pairs[best] && (choice.ratios[t] > choice.ratios[best] ||
+                                     (choice.ratios[t] == choice.ratios[best] && t < best))))
       best = t;
   }
   return best;

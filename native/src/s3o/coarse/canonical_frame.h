@@ -5,7 +5,7 @@
 // frame's ratio by more than a turn of 15 degrees does (cos 15 = 0.97), while the view
 // turns slowly, so the peak of the smoothed ratio is nearer the true side view; the frames
 // near that peak then compete by their own ratio and skeleton. When the chosen frame's
-// lift pairs no limbs, the frame whose lift pairs the most is lifted instead
+// lift pairs no limbs, the candidate whose lift pairs the most is lifted instead
 // (most_paired_frame; the lifting itself is in coarse/coarse_shape.cc).
 #pragma once
 
@@ -34,11 +34,16 @@ struct CanonicalFrameOptions {
   // frame does.
   bool avoid_border = true;
   // When the chosen frame's lift pairs no limbs (a person whose legs point different ways
-  // in a scissor pose), lift the frame that pairs the most instead: without pairs every
-  // bone lies in one plane, and symmetry and the limb-swap hypotheses have nothing to
-  // work on (breakdance: frame 48 pairs nothing, frame 72 both arms and both legs). Only
-  // then: where the chosen frame has a pair, it stays (choosing by pairs first measured
-  // worse on dog, horsejump-high and creature-s1).
+  // in a scissor pose), lift the candidate (a side view near the peak) that pairs the
+  // most instead: without pairs every bone lies in one plane, and symmetry and the
+  // limb-swap hypotheses have nothing to work on. Only then: where the chosen frame has
+  // a pair, it stays (choosing by pairs first measured worse on dog, horsejump-high and
+  // creature-s1). And only among the candidates: a frame that is not a side view lifts
+  // the legs to the wrong depths whatever it pairs (dog from our masks: frame 59 pairs
+  // nothing; lifting it scores PCK-T 65.9, lifting frame 2, a view from behind that
+  // pairs two, 58.7; breakdance, the other way, 14.3 from side view 50 against 17.0 from
+  // frame 72 over three mesh sizes, but mIoU 0.799 against 0.778: docs/BENCHMARKS.md).
+  // When no candidate pairs, the chosen frame stays.
   bool paired_fallback = true;
 
   void Check() const;  // throws InputError naming the setting at fault
@@ -59,9 +64,9 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
                                             const CanonicalFrameOptions& options = {});
 
 // The fallback frame (CanonicalFrameOptions::paired_fallback): `pairs` (T) holds the
-// symmetric pairs of each frame's lift, -1 for a frame not considered. The frame with the
-// most pairs; among equals the larger extent ratio (choice.ratios, T), then the earlier
-// frame. -1 when no frame has a pair.
+// symmetric pairs of each frame's lift, -1 for a frame not lifted. The candidate of
+// `choice` (choice.candidates) with the most pairs; among equals the larger extent ratio
+// (choice.ratios, T), then the earlier frame. -1 when no candidate has a pair.
 int most_paired_frame(const std::vector<int>& pairs, const CanonicalFrameChoice& choice);
 
 }  // namespace s3o

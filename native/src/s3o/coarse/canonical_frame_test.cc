@@ -129,10 +129,11 @@ TEST(CanonicalFrame, UserChoiceAndErrors) {
   EXPECT_EQ(choose_canonical_frame({skeleton2d(disc), skeleton2d(disc)}).frame, 0);
 }
 
-TEST(CanonicalFrame, MostPairedFrameIsTheFallback) {
+TEST(CanonicalFrame, MostPairedCandidateIsTheFallback) {
   CanonicalFrameChoice choice;
   choice.ratios = {2.0, 1.1, 1.5, 1.5, 0.9};
-  // Frame 0 (the widest) was not considered; frames 2 and 3 pair two limbs each, and the
+  choice.candidates = {0, 1, 2, 3, 4};
+  // Frame 0 (the widest) was not lifted; frames 2 and 3 pair two limbs each, and the
   // earlier of equal ratios wins.
   EXPECT_EQ(most_paired_frame({-1, 1, 2, 2, 0}, choice), 2);
   // More pairs beat a larger ratio.
@@ -142,7 +143,14 @@ TEST(CanonicalFrame, MostPairedFrameIsTheFallback) {
   EXPECT_EQ(most_paired_frame({-1, 1, 2, 2, 0}, choice), 3);
   // No frame pairs anything: no fallback.
   EXPECT_EQ(most_paired_frame({-1, 0, 0, -1, 0}, choice), -1);
+  // Only candidates (side views near the peak) count, whatever the others pair.
+  choice.candidates = {0, 1, 4};
+  EXPECT_EQ(most_paired_frame({-1, 1, 2, 3, 0}, choice), 1);
+  choice.candidates = {0, 4};
+  EXPECT_EQ(most_paired_frame({-1, 1, 2, 3, 0}, choice), -1);
   EXPECT_THROW(most_paired_frame({1, 2}, choice), Error);
+  choice.candidates = {7};
+  EXPECT_THROW(most_paired_frame({-1, 1, 2, 3, 0}, choice), Error);
 }
 
 }  // namespace

@@ -96,12 +96,10 @@ CoarseShape build_coarse_shape(const Footage& footage, const CoarseOptions& opti
   out.lifted = lift_skeleton(out.skeletons2d[c], frame.type() == CV_8UC3 ? frame : cv::Mat(), mask, options.lift);
   if (options.canonical.paired_fallback && options.canonical.frame < 0 && options.lift.symmetry &&
       out.lifted.pairs.empty()) {
-    // The frames that were not cut off (all when every one is), lifted for their pairs.
-    bool all_border = true;
-    for (const auto& s : out.skeletons2d) all_border = all_border && s.touches_border;
+    // The other candidates (side views near the peak), lifted for their pairs.
     std::vector<int> pairs(T, -1);
-    for (int t = 0; t < T; ++t) {
-      if (t == c || (!all_border && out.skeletons2d[t].touches_border)) continue;
+    for (int t : out.canonical.candidates) {
+      if (t == c) continue;
       const cv::Mat& ft = footage.frames[t];
       try {
         pairs[t] = static_cast<int>(
@@ -120,6 +118,8 @@ CoarseShape build_coarse_shape(const Footage& footage, const CoarseOptions& opti
       const cv::Mat& ff = footage.frames[f];
       out.lifted = lift_skeleton(out.skeletons2d[f], ff.type() == CV_8UC3 ? ff : cv::Mat(), footage.masks[f],
                                  options.lift);
+    } else {
+      out.canonical.reason += "; it pairs no limbs, nor does any other side view near it, so it stays";
     }
   }
   out.canonical_parts =

@@ -95,9 +95,11 @@ TEST(CoarseShape, SyntheticQuadrupedEndToEnd) {
 }
 
 // A frame whose limbs pair with nothing (a body with two limbs of different sides,
-// thicknesses and directions, the widest view) and the quadruped's side view: the wide
-// frame wins the extent ratio, but its lift has no pairs, so the side view is lifted.
-TEST(CoarseShape, AFrameWithoutPairsFallsBackToThePairedFrame) {
+// thicknesses and directions, the widest view) and the quadruped's side view, both side
+// views (candidates): the wide frame wins the extent ratio (endpoints not counted), but its
+// lift has no pairs, so the side view is lifted. When the side view is not a candidate,
+// the wide frame stays.
+TEST(CoarseShape, AFrameWithoutPairsFallsBackToAPairedSideView) {
   const cv::Size size(480, 300);
   Footage f;
   f.original_size = f.working_size = size;
@@ -113,9 +115,10 @@ TEST(CoarseShape, AFrameWithoutPairsFallsBackToThePairedFrame) {
   for (const auto& m : f.masks) f.bboxes.push_back(cv::boundingRect(m));
   CoarseOptions o;
   o.canonical.smoothing = 0;
-  o.canonical.ratio_tolerance = 0;  // the widest frame alone is a candidate
+  o.canonical.ratio_tolerance = 0.9;  // both frames are candidates
+  o.canonical.max_endpoints = 0;      // the larger ratio wins among them
   const CoarseShape c = build_coarse_shape(f, o);
-  ASSERT_EQ(c.canonical.candidates, std::vector<int>{0}) << c.canonical.reason;
+  ASSERT_EQ(c.canonical.candidates, (std::vector<int>{0, 1})) << c.canonical.reason;
   EXPECT_EQ(c.canonical_frame, 1) << c.canonical.reason;
   EXPECT_EQ(c.canonical.frame, 1);
   EXPECT_EQ(c.lifted.pairs.size(), 2u);
@@ -128,6 +131,14 @@ TEST(CoarseShape, AFrameWithoutPairsFallsBackToThePairedFrame) {
   const CoarseShape plain = build_coarse_shape(f, o);
   EXPECT_EQ(plain.canonical_frame, 0);
   EXPECT_TRUE(plain.lifted.pairs.empty());
+  // The widest frame alone a candidate: no side view pairs, and it stays.
+  o.canonical.paired_fallback = true;
+  o.canonical.ratio_tolerance = 0;
+  const CoarseShape alone = build_coarse_shape(f, o);
+  ASSERT_EQ(alone.canonical.candidates, std::vector<int>{0}) << alone.canonical.reason;
+  EXPECT_EQ(alone.canonical_frame, 0);
+  EXPECT_NE(alone.canonical.reason.find("nor does any other side view"), std::string::npos)
+      << alone.canonical.reason;
   // A frame the user chose is kept even without pairs.
   o.canonical.paired_fallback = true;
   o.canonical.frame = 0;
