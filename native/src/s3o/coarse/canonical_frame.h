@@ -41,7 +41,7 @@ struct CanonicalFrameOptions {
   // creature-s1). And only among the candidates: a frame that is not a side view lifts
   // the legs to the wrong depths whatever it pairs (dog from our masks: frame 59 pairs
   // nothing; lifting it scores PCK-T 65.9, lifting frame 2, a view from behind that
-  // pairs two, 58.7; breakdance, the other way, 14.3 from side view 50 against 17.0 from
+  // pairs two, 58.7 at 59af3b1; breakdance, the other way, 14.3 from side view 50 against 17.0 from
   // frame 72 over three mesh sizes, but mIoU 0.799 against 0.778: docs/BENCHMARKS.md).
   // When no candidate pairs, the chosen frame stays.
   bool paired_fallback = true;

@@ -132,8 +132,9 @@ struct SegmentationOptions {
   double round_trip_overlap = 0.5;
   // Legs planted on the ground move as the background does, so a mask that lost them
   // stands out a little more in motion: a returned mask must stand out by this much more
-  // (dog's second pass: 4.29 against 4.26 for the fresh mask that kept its hind legs;
-  // where the round trip rightly drops clutter, by 0.1 to 0.7).
+  // (dog's second pass: the fresh mask of frame 59 that kept its hind legs lost by a hair;
+  // with the margin it stays, and the other DAVIS clips' masks are unchanged:
+  // docs/BENCHMARKS.md, segmentation).
   double round_trip_margin = 0.05;
   // A second pass from the far end of the footage (segmentation.cc second_pass): that
   // frame segmented afresh in the box of its propagated mask grown by `second_pass_grow`
