@@ -198,7 +198,7 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
                   "hold the mirrored limbs' joints to bending in the body's plane of symmetry in "
                   "the joint solve (pixels per radian of rotation out of it; 0 = off)")
       ->capture_default_str();
-  cmd->add_option("--epochs", a.epochs, "E-steps of the joint solve (-1 = the default)");
+  cmd->add_option("--epochs", a.epochs, "most E-steps of the joint solve, fewer when the skeleton settles (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,
                 "keep the coarse skeleton (no M-step between the E-steps)");
 }

@@ -65,6 +65,8 @@ import numpy as np, eval_scenes as scenes
 from s3o_eval.synthetic import write_bundle
 V, F = scenes.plate_sequence({offsets})
 write_bundle(args["--out"], V, F, scenes.K, extra={{"phases": {{"preprocess_s": 0.5, "fine_s": 1.5}}}})
+print("bundle: " + args["--out"])
+print(json.dumps({{"epochs_run": 3, "skeleton_settled_after": 2, "stages": [{{"stage": "start"}}]}}, indent=1))
 """
 
 
@@ -97,6 +99,7 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert col["status"] == "ok" and col["frames"] == "4"
     assert col["PCK-T"] == "100.0" and col["mIoU"] == "1.000" and col["preprocess s"] == "0.5"
     assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
+    assert col["epochs (settled)"] == "3 (M-step 2)"  # from the summary the CLI printed last
     r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", tmp_path / "BENCH.md"])
     assert r.returncode == 2 and "nosuch" in r.stderr
 
@@ -119,6 +122,10 @@ def test_extra_arguments_reach_every_step(tmp_path):
     info = {"available": True, "reason": "", "subcommands": ["reconstruct"]}
     r = pipeline.run_clip(clip, str(fake), info, str(tmp_path / "work"), extra=["--merge-threshold", "0.9"])
     assert r.status.startswith("no bundle")     # the stand-in writes none
+    assert r.summary == {}                      # nor a closing summary
+    (tmp_path / "half.log").write_text("progress 50%\n{\n \"epochs_run\": 2,\n")  # cut short
+    assert pipeline.closing_summary(str(tmp_path / "half.log")) == {}
+    assert pipeline.closing_summary(str(tmp_path / "absent.log")) == {}
     log = (tmp_path / "work" / "reconstruct.log").read_text()
     assert log.startswith("reconstruct --footage") and log.rstrip().endswith("--merge-threshold 0.9")
 

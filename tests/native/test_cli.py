@@ -226,8 +226,11 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     # given masks keep the fits' own silhouette loss
     assert meta["settings"]["masks_from_box"] is False and meta["settings"]["silhouette_loss"] == "huber 8"
     # the fit's IoU at each stage, for people to see where a clip is won or lost
-    stages = json.loads(r.stdout)["stages"]
+    summary = json.loads(r.stdout)
+    stages = summary["stages"]
     assert [st["stage"] for st in stages] == ["start", "tracked", "epoch 1"]
+    # one epoch: no M-step, so nothing settled; the alternation's count is in the summary
+    assert summary["epochs_run"] == 1 and summary["skeleton_settled_after"] == 0
     assert all(0 <= st["mean_iou"] <= 1 and 0 <= st["canonical_iou"] <= 1 for st in stages)
     assert stages[-1]["mean_iou"] > 0.5
     # a negative prior is refused by name before any work, and nothing is written

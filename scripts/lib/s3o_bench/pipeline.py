@@ -82,6 +82,24 @@ class Run:
     phases: dict = field(default_factory=dict)  # name -> seconds (reconstruction.json, else measured)
     peak_mb: Optional[float] = None
     wall_s: Optional[float] = None
+    summary: dict = field(default_factory=dict)  # the last step's closing JSON summary, if it printed one
+
+
+def closing_summary(log_path):
+    """The JSON object a pipeline step prints last (the phase's summary: fine.json's keys for
+    fine and reconstruct), from its log; {} when there is none."""
+    try:
+        lines = open(log_path, errors="replace").read().splitlines()
+    except OSError:
+        return {}
+    for i in range(len(lines) - 1, -1, -1):
+        if lines[i].startswith("{"):
+            try:
+                obj = json.loads("\n".join(lines[i:]))
+            except ValueError:
+                return {}
+            return obj if isinstance(obj, dict) else {}
+    return {}
 
 
 def bundle_ready(path):
@@ -108,6 +126,7 @@ def run_clip(clip, s3o, cli, workdir, threads=2, timeout=None, keep_cache=False,
                "--threads", str(threads)] + list(extra)
         m = run_measured(cmd, os.path.join(workdir, f"{step}.log"), timeout)
         run.steps.append((step, m))
+        run.summary = closing_summary(os.path.join(workdir, f"{step}.log"))
         run.phases[f"{step}_s (measured)"] = round(m.wall_s, 2)
         if m.returncode != 0:
             why = "timed out" if m.timed_out else f"exit {m.returncode}"

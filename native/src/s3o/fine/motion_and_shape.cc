@@ -158,7 +158,9 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
       const double b = tracked + (1 - tracked) * step / steps;
       const double e = tracked + (1 - tracked) * (step + 1) / steps;
       const double mid = shape ? 0.5 * (b + e) : e;
-      const std::string what = "epoch " + std::to_string(epoch + 1) + " of " + std::to_string(options.epochs);
+      const std::string what = "epoch " + std::to_string(epoch + 1) +
+                               (report.settled_after > 0 ? " (the last: the skeleton settled)"
+                                                         : " of " + std::to_string(options.epochs));
       SolveRequest motion;
       motion.frames = all;
       motion.motion.assign(T, FrameMotion::kFull);
@@ -190,7 +192,8 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
     }
     const std::string number = std::to_string(epoch + 1);
     record("epoch " + number);
-    if (epoch + 1 == options.epochs) break;
+    report.epochs_run = epoch + 1;
+    if (epoch + 1 == options.epochs || report.settled_after > 0) break;
     // Even resampling.
     if (shape && options.resample_every > 0 && (epoch + 1 - options.warmup_epochs) % options.resample_every == 0) {
       ResampleOptions ro = options.resample;
@@ -210,7 +213,9 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
       ArticulatedModel model = coarse;
       store_fit_state(state, &model);
       const Skeleton before = model.skeleton;
-      if (options.skeleton_update(model, epoch)) {
+      const SkeletonStep step = options.skeleton_update(model, epoch);
+      if (!step.model_changed || !step.skeleton_changed) report.settled_after = epoch + 1;
+      if (step.model_changed) {
         model.Check();
         const RowMatrixX3d reference = state.reference;
         state = make_fit_state(model, lambda);

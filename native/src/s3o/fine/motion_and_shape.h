@@ -15,7 +15,9 @@
 //    grows linearly with the frames.
 //    Between epochs the skeleton update (M-step, a hook the pipeline connects) may change
 //    the skeleton, and every `resample_every` epochs the canonical mesh is evenly
-//    resampled (fine/resample.h).
+//    resampled (fine/resample.h). E- and M-steps alternate until an M-step leaves the
+//    skeleton as it was (Algorithm 1: until the skeleton stops changing); one more
+//    E-step then ends the phase. `epochs` bounds the alternation.
 // Terms: fine/energy_solve.h. Residuals are subsampled per frame (strides, with the frame
 // and round as offsets), so that every frame costs the same.
 #pragma once
@@ -34,9 +36,15 @@
 
 namespace s3o {
 
+// What one M-step did (FineOptions::skeleton_update).
+struct SkeletonStep {
+  bool model_changed = false;     // the model changed in any way: the next epoch starts from it
+  bool skeleton_changed = false;  // the skeleton changed: the alternation goes on
+};
+
 struct FineOptions {
   TrackingOptions tracking = default_tracking();
-  int epochs = 4;             // E-steps of the joint solve
+  int epochs = 4;             // most E-steps of the joint solve (fewer when the skeleton settles)
   int warmup_epochs = 1;      // the first epochs move only the motion and the camera
   int rounds = 3;             // ICP rounds per epoch
   int motion_iterations = 8;  // Levenberg-Marquardt iterations of a motion solve
@@ -47,10 +55,12 @@ struct FineOptions {
   EnergyOptions energy = default_energy();
   int threads = 0;            // Ceres and OpenCV threads; 0 = all cores
   // The M-step (skeleton update), called after every epoch but the last with the model
-  // as it stands; returns whether it changed the model in any way (then the skin, the
-  // poses and the Gaussian bones in the model must agree with its skeleton), and the next
-  // epoch starts from that model. Unset: none.
-  std::function<bool(ArticulatedModel&, int epoch)> skeleton_update;
+  // as it stands; says whether it changed the model in any way (then the skin, the poses
+  // and the Gaussian bones in the model must agree with its skeleton, and the next epoch
+  // starts from that model) and whether it changed the skeleton. When it did not (or did
+  // not change the model at all), the next epoch is the last. Unset: none, and all
+  // `epochs` run.
+  std::function<SkeletonStep(ArticulatedModel&, int epoch)> skeleton_update;
 
   static TrackingOptions default_tracking();
   static EnergyOptions default_energy();
@@ -71,6 +81,10 @@ struct FineReport {
   // M-steps whose model was taken, and those of them that changed the skeleton (a bone
   // added, removed, re-parented or a joint moved).
   int model_updates = 0, skeleton_changes = 0, resamplings = 0;
+  int epochs_run = 0;
+  // The M-step (1-based) after which the skeleton stopped changing; 0 when it changed at
+  // every M-step and the epoch budget ended the alternation (or there was no M-step).
+  int settled_after = 0;
   double mean_iou = 0;  // over the usable frames, at the end
   // In order: the start (every frame in the canonical pose), after the tracking, after
   // each epoch, after each resampling and each M-step whose model was taken. The last is

@@ -80,6 +80,21 @@ FineOptions quick_options() {
   return o;
 }
 
+// The walking model over T frames, rendered, with its exact flow.
+struct WalkingScene {
+  ArticulatedModel truth;
+  Footage footage;
+  Flow flow;
+};
+
+WalkingScene walking_scene(int T) {
+  WalkingScene s;
+  s.truth = walking_truth(T);
+  s.footage = render_footage(s.truth);
+  s.flow = testing::exact_flow(s.truth);
+  return s;
+}
+
 // Degenerate frames: an empty mask, a mask of a few pixels, and the subject walking out
 // of the image. The fit must go through with finite poses, and the bundle must validate.
 TEST(FineMotionAndShape, DegenerateFramesGiveNoNaNAndAValidBundle) {
@@ -94,16 +109,20 @@ TEST(FineMotionAndShape, DegenerateFramesGiveNoNaNAndAValidBundle) {
   ArticulatedModel start = truth;
   for (int t = 0; t < T; ++t) start.poses[t] = truth.poses[0];
   FineOptions options = quick_options();
+  options.epochs = 3;
   int epochs_seen = 0;
   options.skeleton_update = [&](ArticulatedModel& m, int epoch) {
     EXPECT_EQ(m.num_frames(), T);
     EXPECT_EQ(epoch, epochs_seen);
     ++epochs_seen;
-    return false;
+    return SkeletonStep{};
   };
   FineReport report;
   const ArticulatedModel fitted = fit_motion_and_shape(start, footage, flow, options, {}, &report);
-  EXPECT_EQ(epochs_seen, options.epochs - 1);  // between epochs
+  // A hook that changed nothing settled the skeleton at once: one more epoch ended it.
+  EXPECT_EQ(epochs_seen, 1);
+  EXPECT_EQ(report.settled_after, 1);
+  EXPECT_EQ(report.epochs_run, 2);
   ASSERT_FALSE(report.stages.empty());
   EXPECT_EQ(report.stages.back().name, "epoch 2");  // a hook that changed nothing is no stage
   EXPECT_EQ(report.stages.size(), 4u);
@@ -123,10 +142,8 @@ TEST(FineMotionAndShape, DegenerateFramesGiveNoNaNAndAValidBundle) {
 // only its Gaussians moved (bone shifting with no joint moved), and the report tells
 // such updates from those that changed the skeleton.
 TEST(FineMotionAndShape, TheMStepsModelIsTakenEvenWhenTheSkeletonStayed) {
-  const int T = 4;
-  const ArticulatedModel truth = walking_truth(T);
-  const Footage footage = render_footage(truth);
-  const Flow flow = testing::exact_flow(truth);
+  const WalkingScene w = walking_scene(4);
+  const ArticulatedModel& truth = w.truth;
   FineOptions options = quick_options();
   options.epochs = 3;
   options.resample_every = 0;
@@ -141,10 +158,10 @@ TEST(FineMotionAndShape, TheMStepsModelIsTakenEvenWhenTheSkeletonStayed) {
       m.skeleton.bones[leaf].tail.y() -= 0.01;
       tail = m.skeleton.bones[leaf].tail;
     }
-    return true;
+    return SkeletonStep{true, true};
   };
   FineReport report;
-  const ArticulatedModel fitted = fit_motion_and_shape(truth, footage, flow, options, {}, &report);
+  const ArticulatedModel fitted = fit_motion_and_shape(truth, w.footage, w.flow, options, {}, &report);
   EXPECT_EQ(fitted.gaussians.centers, centers);
   EXPECT_EQ(fitted.skeleton.bones[leaf].tail, tail);
   EXPECT_EQ(report.model_updates, 2);
@@ -153,6 +170,42 @@ TEST(FineMotionAndShape, TheMStepsModelIsTakenEvenWhenTheSkeletonStayed) {
   for (const FineStage& s : report.stages) names.push_back(s.name);
   EXPECT_EQ(names, (std::vector<std::string>{"start", "tracked", "epoch 1", "M-step 1", "epoch 2", "M-step 2",
                                              "epoch 3"}));
+  // The skeleton changed at every M-step: the epoch budget ended the alternation.
+  EXPECT_EQ(report.settled_after, 0);
+  EXPECT_EQ(report.epochs_run, 3);
+}
+
+// E- and M-steps alternate until an M-step leaves the skeleton as it was (Algorithm 1:
+// until the skeleton stops changing); the next E-step is the last, and it starts from that
+// M-step's model, which may still differ from the E-step's (here: its Gaussians moved).
+TEST(FineMotionAndShape, TheAlternationEndsOnceTheSkeletonSettles) {
+  const WalkingScene w = walking_scene(4);
+  const ArticulatedModel& truth = w.truth;
+  FineOptions options = quick_options();
+  options.epochs = 6;
+  options.resample_every = 0;
+  const int leaf = truth.skeleton.size() - 1;
+  std::vector<int> calls;
+  Eigen::MatrixXd centers;
+  options.skeleton_update = [&](ArticulatedModel& m, int epoch) {
+    calls.push_back(epoch);
+    if (epoch == 0) {
+      m.skeleton.bones[leaf].tail.y() -= 0.01;  // the skeleton changes
+      return SkeletonStep{true, true};
+    }
+    m.gaussians.centers.col(1).array() += 0.01;  // only the Gaussians move: settled
+    centers = m.gaussians.centers;
+    return SkeletonStep{true, false};
+  };
+  FineReport report;
+  const ArticulatedModel fitted = fit_motion_and_shape(truth, w.footage, w.flow, options, {}, &report);
+  EXPECT_EQ(calls, (std::vector<int>{0, 1}));
+  EXPECT_EQ(report.settled_after, 2);
+  EXPECT_EQ(report.epochs_run, 3);
+  EXPECT_EQ(report.model_updates, 2);
+  EXPECT_EQ(report.skeleton_changes, 1);
+  EXPECT_EQ(fitted.gaussians.centers, centers);
+  EXPECT_EQ(report.stages.back().name, "epoch 3");
 }
 
 TEST(FineMotionAndShape, CancelStopsTheSolve) {

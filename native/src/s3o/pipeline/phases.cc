@@ -275,6 +275,8 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                {"skeleton_updates", updates},
                {"model_updates", report.model_updates},
                {"skeleton_changes", report.skeleton_changes},
+               {"epochs_run", report.epochs_run},
+               {"skeleton_settled_after", report.settled_after},
                {"resamplings", report.resamplings},
                {"seconds", seconds_since(t0)}};
   json stages = json::array();

@@ -180,7 +180,7 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
   return result;
 }
 
-std::function<bool(ArticulatedModel&, int)> skeleton_update_hook(
+std::function<SkeletonStep(ArticulatedModel&, int)> skeleton_update_hook(
     const Footage& footage, const Flow& flow, const SkeletonUpdateOptions& options,
     int upsample_epoch, std::shared_ptr<SkeletonUpdateResult> last, const Progress& progress) {
   options.Check();
@@ -195,12 +195,12 @@ std::function<bool(ArticulatedModel&, int)> skeleton_update_hook(
     SkeletonUpdateResult r = skeleton_update(model, footage, flow, *history, o, progress);
     *history = r.history;
     model = std::move(r.model);
-    const bool changed = r.model_changed;
+    const SkeletonStep step{r.model_changed, r.changed};
     if (last) {
       r.model = ArticulatedModel{};
       *last = std::move(r);
     }
-    return changed;
+    return step;
   };
 }
 

@@ -23,6 +23,7 @@
 #include <opencv2/core.hpp>
 
 #include "s3o/core/progress.h"
+#include "s3o/fine/motion_and_shape.h"
 #include "s3o/flow/flow.h"
 #include "s3o/footage/footage.h"
 #include "s3o/pipeline/model.h"
@@ -85,13 +86,14 @@ SkeletonUpdateResult skeleton_update(const ArticulatedModel& model, const Footag
                                      const Progress& progress = {});
 
 // The M-step as the fine phase's hook (fine/motion_and_shape.h: called after an epoch
-// with the model; returns result.model_changed), with Algorithm 1's schedule:
+// with the model; returns result.model_changed and result.changed, the skeleton's change
+// that keeps the alternation going), with Algorithm 1's schedule:
 // epochs before `upsample_epoch` (e1) run options.adapt_stage(), epoch e1
 // options.upsample_stage(), later ones options.refine_stage(); upsample_epoch < 0 runs
 // `options` as given at every epoch. The hook keeps the growth history between its calls
 // and leaves each call's result (without the model) in *last when given. `footage` and
 // `flow` are held by reference and must outlive the hook.
-std::function<bool(ArticulatedModel&, int)> skeleton_update_hook(
+std::function<SkeletonStep(ArticulatedModel&, int)> skeleton_update_hook(
     const Footage& footage, const Flow& flow, const SkeletonUpdateOptions& options,
     int upsample_epoch, std::shared_ptr<SkeletonUpdateResult> last = nullptr,
     const Progress& progress = {});

@@ -847,12 +847,16 @@ TEST(SkeletonUpdateDriver, AShiftAloneChangesTheModelButNotTheSkeleton) {
   EXPECT_GT((r.model.gaussians.centers - h.model.gaussians.centers).norm(), 0.01);
   EXPECT_EQ(r.summary()["model_changed"], true);
   ArticulatedModel m = h.model;
-  EXPECT_TRUE(skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0));
+  const SkeletonStep step = skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0);
+  EXPECT_TRUE(step.model_changed);
+  EXPECT_FALSE(step.skeleton_changed);  // for the fine phase: the skeleton has settled
   EXPECT_EQ(m.gaussians.centers, r.model.gaussians.centers);
   // With nothing to do, nothing changes.
   o.shift = o.recompute_weights = o.refit_motion = false;
   m = h.model;
-  EXPECT_FALSE(skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0));
+  const SkeletonStep none = skeleton_update_hook(h.footage, h.flow, o, -1)(m, 0);
+  EXPECT_FALSE(none.model_changed);
+  EXPECT_FALSE(none.skeleton_changed);
 }
 
 TEST(SkeletonUpdateDriver, TheHookFollowsAlgorithmOnesSchedule) {
@@ -865,12 +869,17 @@ TEST(SkeletonUpdateDriver, TheHookFollowsAlgorithmOnesSchedule) {
   // Adapting: shift, joints, nothing to grow yet; it settles (joints follow the
   // shifted Gaussians' weights, then stay).
   hook(m, 0);
-  EXPECT_FALSE(hook(m, 0)) << last->summary().dump();
+  const SkeletonStep settled = hook(m, 0);
+  EXPECT_FALSE(settled.model_changed) << last->summary().dump();
+  EXPECT_FALSE(settled.skeleton_changed);
   EXPECT_EQ(m.skeleton.size(), 3);
-  EXPECT_TRUE(hook(m, 1)) << "upsampling";
+  const SkeletonStep up = hook(m, 1);
+  EXPECT_TRUE(up.model_changed && up.skeleton_changed) << "upsampling";
   EXPECT_EQ(m.skeleton.size(), 6);
   EXPECT_EQ(last->bones_after, 6);
-  EXPECT_TRUE(hook(m, 2)) << "refining: the upsampled pieces that move together merge";
+  const SkeletonStep refined = hook(m, 2);
+  EXPECT_TRUE(refined.model_changed && refined.skeleton_changed)
+      << "refining: the upsampled pieces that move together merge";
   EXPECT_LT(m.skeleton.size(), 6);
   expect_valid(m);
 }

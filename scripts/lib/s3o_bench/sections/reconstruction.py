@@ -47,7 +47,7 @@ def run(args):
     phase_keys.sort(key=lambda k: (KNOWN_PHASES.index(k) if k in KNOWN_PHASES else len(KNOWN_PHASES), k))
     header = (["clip", "frames", "status"] + [k.replace("_s", " s") for k in phase_keys] +
               ["total s", "peak MB", "mIoU", "PCK-T", "no motion", "paper S3O PCK-T", "Chamfer %diag", "F@2%",
-               "bones (true)", "CD-J2J", "legs ≥2 bones"])
+               "bones (true)", "CD-J2J", "legs ≥2 bones", "epochs (settled)"])
     for clip, run, base, ev, status in results:
         ev = ev or {}
         base = base or {}
@@ -57,12 +57,17 @@ def run(args):
         legs = ev.get("leg_bones") or {}
         legs = (f"{sum(c >= 2 for c in legs.values())}/{len(legs)} ({', '.join(str(c) for c in legs.values())})"
                 if legs else "—")
+        summary = run.summary if run else {}
+        epochs = "—"
+        if isinstance(summary.get("epochs_run"), int):
+            settled = summary.get("skeleton_settled_after") or 0
+            epochs = f"{summary['epochs_run']} ({f'M-step {settled}' if settled else 'no'})"
         rows.append([clip.name, fmt(clip.frames if clip.data_dir else None), status]
                     + [fmt(run.phases.get(k) if run else None) for k in phase_keys]
                     + [fmt(run.wall_s if run and run.steps else None), fmt(run.peak_mb if run and run.steps else None, 0),
                        fmt(ev.get("mIoU"), 3), fmt(ev.get("PCK-T")), fmt(base.get("PCK-T")),
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
-                       bones, fmt(ev.get("CD-J2J"), 3), legs])
+                       bones, fmt(ev.get("CD-J2J"), 3), legs, epochs])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
@@ -81,6 +86,11 @@ def run(args):
   the body length; bones: predicted (true). legs ≥2 bones: of the true legs, how many the
   learned skeleton gives at least two bones (in brackets, each leg's count: the predicted leaf
   nearest its foot tip and its ancestors up to the first branch; `metrics.leg_bones`).
+- epochs (settled): the E-steps the fine phase ran, and the M-step after which the skeleton
+  stopped changing (no bone added, removed or re-parented, no joint moved by more than 1% of
+  its extent), which ends the alternation after one more E-step; "no": it still changed at
+  the last M-step, and `--epochs` (4) ended it. From the summary `s3o reconstruct` prints
+  (`epochs_run`, `skeleton_settled_after`).
 - Rendered clips (`scripts/render_groundtruth`, cached in `{args.cache}`): horse-gallop is
   `../shared/data/meshseq/horse-gallop.npz` seen through a 90° camera sweep; creature-s1 and
   creature-s2 are the built-in creature, seeds 1 and 2, with 90° and 180° sweeps (PlanetZoo-like).
