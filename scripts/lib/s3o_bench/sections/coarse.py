@@ -1,7 +1,6 @@
 """Benchmark section: the coarse phase on every clip (issue 4): endpoints of the canonical
 frame's 2D skeleton against what the subject shows there, the canonical frame chosen, the
 canonical-frame silhouette IoU of the coarse fit, and the phase's wall time."""
-import json
 import os
 import shutil
 
@@ -44,8 +43,7 @@ def run(args):
             rows.append([clip.name, "—", "—", fmt(expected[0]), expected[1], "—", "—", fmt(m.wall_s),
                          f"failed: {m.last_line}"])
             continue
-        lines = [l for l in open(os.path.join(work, "coarse.log")) if l.startswith("{")]
-        s = json.loads(lines[-1]) if lines else {}
+        s = pipeline.closing_summary(os.path.join(work, "coarse.log"))
         shutil.rmtree(os.path.join(work, "cache"), ignore_errors=True)
         rows.append([clip.name, fmt(s.get("canonical_frame")), fmt(s.get("endpoints")), fmt(expected[0]),
                      expected[1], fmt(s.get("bones")), fmt(s.get("canonical_iou"), 3),

@@ -89,7 +89,7 @@ def run(args):
 - epochs (settled): the E-steps the fine phase ran, and the M-step after which the skeleton
   stopped changing (no bone added, removed or re-parented, no joint moved by more than 1% of
   its extent), which ends the alternation after one more E-step; "no": it still changed at
-  the last M-step, and `--epochs` (4) ended it. From the summary `s3o reconstruct` prints
+  the last M-step, and the `--epochs` ceiling ended it. From the summary `s3o reconstruct` prints
   (`epochs_run`, `skeleton_settled_after`).
 - Rendered clips (`scripts/render_groundtruth`, cached in `{args.cache}`): horse-gallop is
   `../shared/data/meshseq/horse-gallop.npz` seen through a 90° camera sweep; creature-s1 and
