@@ -109,10 +109,12 @@ SkeletonEdit create_joints(const ArticulatedModel& model, const MotionEvidence& 
   std::vector<BoneSplit> splits;
   std::vector<double> amount(B, 0);
   int bones = B;
+  const double shortest = options.min_section_length * skeleton_extent(model.skeleton);
   for (const auto& [neg, b] : candidates) {
     if (bones + 1 > options.max_bones) break;
     const Bone& bone = model.skeleton.bones[b];
-    if (!((bone.tail - bone.head).norm() > 1e-12)) continue;
+    const double length = (bone.tail - bone.head).norm();
+    if (!(length > 1e-12) || 0.5 * length < shortest) continue;
     splits.push_back({b, {bone.head, 0.5 * (bone.head + bone.tail), bone.tail}, {}});
     amount[b] = -neg;
     ++bones;

@@ -40,7 +40,9 @@ SkeletonEdit merge_bones(const ArticulatedModel& model, const MotionEvidence& ev
 // The model with every measured bone whose length varies by more than t_d (with
 // options.symmetric: the larger of its and its mirror's variation) split at its middle,
 // the largest variations first while the skeleton stays within max_bones; bones whose
-// `skip` entry is set (may be empty) are left alone. Motion and weights are carried exactly.
+// `skip` entry is set (may be empty) are left alone, as are bones whose halves would be
+// shorter than min_section_length of the skeleton's extent. Motion and weights are carried
+// exactly.
 SkeletonEdit create_joints(const ArticulatedModel& model, const MotionEvidence& evidence,
                            const SkeletonUpdateOptions& options,
                            const std::vector<uint8_t>& skip = {});

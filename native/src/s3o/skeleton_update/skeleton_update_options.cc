@@ -29,6 +29,8 @@ void SkeletonUpdateOptions::Check() const {
           "skeleton merge_quantile must be in [0, 1)");
   require(finite(length_step_limit) && length_step_limit > 0,
           "skeleton length_step_limit must be positive");
+  require(finite(min_section_length) && min_section_length >= 0 && min_section_length < 0.5,
+          "skeleton min_section_length must be in [0, 0.5)");
   require(min_evidence_frames >= 1, "skeleton min_evidence_frames must be at least 1");
   require(finite(length_threshold) && length_threshold > 0,
           "the length-variation threshold (t_d) must be positive");

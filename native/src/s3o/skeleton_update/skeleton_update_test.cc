@@ -94,6 +94,9 @@ TEST(SkeletonUpdateOptions, CheckNamesTheSetting) {
   o = {};
   o.part_cap_noise = 0;
   EXPECT_THROW(o.Check(), InputError);
+  o = {};
+  o.min_section_length = -0.1;
+  EXPECT_THROW(o.Check(), InputError);
   const SkeletonUpdateOptions u = SkeletonUpdateOptions{}.upsample_stage();
   EXPECT_TRUE(u.upsample && !u.merge && !u.shift);
 }
@@ -463,6 +466,21 @@ TEST(SkeletonUpdateJoints, ABoneThatBendsInTheMiddleGetsAJoint) {
   // The new joint is the middle of the bent bone (the paper: the mean of its two joints).
   EXPECT_NEAR(e.model.skeleton.bones[2].head.x(), 2, 1e-9);
   EXPECT_LT(posed_change(e.model, s.model), kExact);
+}
+
+TEST(SkeletonUpdateJoints, ABoneTooShortToHalveGetsNoJoint) {
+  BendScene s = bend_scene(1.4);
+  const MotionEvidence ev = measure_motion(s.model, s.footage, s.flow, quiet());
+  // The bending bone is 2 long and the skeleton's extent 3: halves of a third of it.
+  const double third = 1.0 / 3.0;
+  ASSERT_NEAR(skeleton_extent(s.model.skeleton), 3.0, 1e-9);
+  SkeletonUpdateOptions o = quiet();
+  o.min_section_length = third + 0.01;
+  EXPECT_EQ(create_joints(s.model, ev, o).model.skeleton.size(), 2) << "halves shorter than the floor";
+  o.min_section_length = third - 0.01;
+  EXPECT_EQ(create_joints(s.model, ev, o).model.skeleton.size(), 3) << "halves just above it";
+  o.min_section_length = 0;
+  EXPECT_EQ(create_joints(s.model, ev, o).model.skeleton.size(), 3) << "no floor";
 }
 
 TEST(SkeletonUpdateJoints, ARigidBoneGetsNoJoint) {
