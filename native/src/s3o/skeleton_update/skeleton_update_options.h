@@ -88,9 +88,9 @@ struct SkeletonUpdateOptions {
   bool split_once = true;
   // A new joint goes only where both sections are at least min_section_length of the
   // skeleton's extent (bounding-box diagonal) long. A shorter bone spans too few pixels for
-  // the flow to tell it bend: on the rendered creature (seed 2) the hind legs, which the
-  // coarse skeleton already cuts into four, were cut again into seven bones (four of them
-  // shorter than 4.5% of the extent) against two true ones. 0 = no floor.
+  // the flow to tell a bend from noise: on the rendered creature (seed 2) the hind legs,
+  // which the coarse skeleton already cuts into four, were cut again into seven bones (four
+  // of them shorter than 4.5% of the extent) against two true ones. 0 = no floor.
   double min_section_length = 0.045;
   // The head-end and tail-end vertex groups of a part are the first and last
   // length_group_fraction of its rigid core's extent along the bone, each needing at least
