@@ -1,6 +1,7 @@
-"""The subject's box: a rectangle dragged over the camera view, in the footage's pixels.
+"""The subject's box (a rectangle dragged over the camera view) and the strokes that correct
+the masks made from it (painted over the camera view), in the footage's pixels.
 
-No bpy here (the operator in operators.py feeds it region coordinates), so tests check the
+No bpy here (the operators in operators.py feed it region coordinates), so tests check the
 arithmetic without a window.
 
 Region coordinates are Blender's: pixels from the region's bottom-left corner, y up. Footage
@@ -51,3 +52,45 @@ def box_to_region(box, rect, size):
     width, height = size
     sx, sy = (right - left) / width, (top - bottom) / height
     return left + box[0] * sx, top - box[3] * sy, left + box[2] * sx, top - box[1] * sy
+
+
+def drag_to_stroke(points, rect, size, radius, frame, foreground=True):
+    """A stroke in the native library's form (segmentation/strokes.h) from the region points
+    [(x, y), ...] a brush of `radius` region pixels went through on footage frame `frame`
+    (0-based): {"frame", "points" (footage pixels, clipped to the frame), "foreground",
+    "radius" (footage pixels)}. Raises ValueError with a sentence when it missed the frame."""
+    left, bottom, right, top = rect
+    width, height = size
+    inside = [p for p in points if left <= p[0] <= right and bottom <= p[1] <= top]
+    if not inside:
+        raise ValueError("The stroke missed the footage; paint inside the camera frame.")
+    out = []
+    for p in inside:
+        u, v = region_to_footage(p, rect, size)
+        q = [round(min(max(u, 0.0), width), 2), round(min(max(v, 0.0), height), 2)]
+        if not out or q != out[-1]:
+            out.append(q)
+    scale = width / (right - left)
+    return {"frame": int(frame), "points": out, "foreground": bool(foreground),
+            "radius": round(max(radius * scale, 0.5), 2)}
+
+
+def stroke_to_region(stroke, rect, size):
+    """The points [(x, y), ...] and radius in region coordinates of a footage stroke, to draw
+    it."""
+    left, bottom, right, top = rect
+    width, height = size
+    sx, sy = (right - left) / width, (top - bottom) / height
+    pts = [(left + u * sx, top - v * sy) for u, v in stroke["points"]]
+    return pts, stroke.get("radius", 5.0) * sx
+
+
+def stroke_summary(strokes):
+    """One line for the panel: how many strokes of each kind, on how many frames."""
+    if not strokes:
+        return "No corrections painted."
+    fg = sum(1 for s in strokes if s.get("foreground", True))
+    frames = len({s["frame"] for s in strokes})
+    n = len(strokes)
+    return (f"{n} stroke{'' if n == 1 else 's'} on {frames} frame{'' if frames == 1 else 's'}: "
+            f"{fg} subject, {n - fg} background")

@@ -1,8 +1,9 @@
 """Operators: import footage, run phases (modal, worker thread), build the rig, export."""
+import json
 import os
 
 import bpy
-from bpy.props import EnumProperty, FloatVectorProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatVectorProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from . import box as box_mod
@@ -53,7 +54,8 @@ def make_job(context, target):
     s = context.scene.s3o
     return phases.make_job(st.module, target, bpy.path.abspath(s.footage),
                            bpy.path.abspath(s.masks), s.native_settings(), cache_root(context),
-                           offered=st.phases, box=s.box_or_none(), box_frame=s.box_frame)
+                           offered=st.phases, box=s.box_or_none(), box_frame=s.box_frame,
+                           strokes=s.strokes_list() if s.mask_source == "BOX" else None)
 
 
 def _redraw(context):
@@ -144,8 +146,7 @@ class S3O_OT_mark_subject(bpy.types.Operator):
         if w > 0 and h > 0 and (x0 >= w or y0 >= h or x1 <= 0 or y1 <= 0):
             self.report({"ERROR"}, f"The box lies outside the {w}x{h} footage.")
             return {"CANCELLED"}
-        frame = self.frame if self.frame >= 0 else max(context.scene.frame_current
-                                                       - context.scene.frame_start, 0)
+        frame = self.frame if self.frame >= 0 else current_footage_frame(context)
         s.box, s.box_frame, s.mask_source = (x0, y0, x1, y1), frame, "BOX"
         self.report({"INFO"}, f"Subject marked on frame {frame}: ({x0:.0f}, {y0:.0f}) to "
                               f"({x1:.0f}, {y1:.0f}); the phases make the masks from it.")
@@ -220,6 +221,147 @@ class S3O_OT_mark_subject(bpy.types.Operator):
         shader.bind()
         shader.uniform_float("color", (1.0, 0.8, 0.1, 1.0))
         batch.draw(shader)
+
+
+def current_footage_frame(context):
+    """The footage frame (0-based) the scene shows now."""
+    return max(context.scene.frame_current - context.scene.frame_start, 0)
+
+
+class S3O_OT_paint_corrections(bpy.types.Operator):
+    """Paint over the camera view where the masks made from the box are wrong, on any frame:
+    drag to mark subject, Ctrl-drag to mark background; Enter keeps the strokes, Esc drops
+    the ones painted now. The masks are made again with them"""
+    bl_idname = "s3o.paint_corrections"
+    bl_label = "Paint Corrections"
+    bl_options = {"REGISTER", "UNDO"}
+
+    strokes: StringProperty(name="Strokes", default="",
+                            description="Strokes to add (JSON, box.drag_to_stroke's form); set by "
+                                        "painting")
+
+    _handle = None
+
+    def execute(self, context):
+        s = context.scene.s3o
+        try:
+            new = json.loads(self.strokes or "[]")
+            phases.check_strokes(new)
+        except (ValueError, phases.PlanError) as e:
+            self.report({"ERROR"}, f"The strokes are not strokes: {e}")
+            return {"CANCELLED"}
+        w, h = footage_size(context)
+        for st in new:
+            if any(not (0 <= u <= w and 0 <= v <= h) for u, v in st["points"]):
+                self.report({"ERROR"}, f"A stroke on frame {st['frame']} reaches outside the "
+                                       f"{w}x{h} footage.")
+                return {"CANCELLED"}
+        s.set_strokes(s.strokes_list() + new)
+        self.report({"INFO"}, f"{len(new)} correction{'' if len(new) == 1 else 's'} added: "
+                              f"{box_mod.stroke_summary(s.strokes_list())}.")
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if context.area is None or context.area.type != "VIEW_3D":
+            self.report({"ERROR"}, "Paint corrections in a 3D view looking through the camera.")
+            return {"CANCELLED"}
+        region = next((r for r in context.area.regions if r.type == "WINDOW"), None)
+        try:
+            self._rect = camera_frame_rect(context, region, context.area.spaces.active.region_3d)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self._region, self._points, self._foreground, self._new = region, None, True, []
+        self._handle = bpy.types.SpaceView3D.draw_handler_add(self._draw, (context,), "WINDOW",
+                                                              "POST_PIXEL")
+        context.window_manager.modal_handler_add(self)
+        context.workspace.status_text_set("Drag: subject; Ctrl-drag: background; Enter keeps the "
+                                          "strokes, Esc drops them.")
+        return {"RUNNING_MODAL"}
+
+    def _mouse(self, event):
+        return (event.mouse_x - self._region.x, event.mouse_y - self._region.y)
+
+    def _radius_region(self, context):
+        left, _, right, _ = self._rect
+        return context.scene.s3o.stroke_radius * (right - left) / max(footage_size(context)[0], 1)
+
+    def modal(self, context, event):
+        context.area.tag_redraw()
+        if event.type in {"ESC", "RIGHTMOUSE"} and event.value == "PRESS":
+            self._end_modal(context)
+            return {"CANCELLED"}
+        if event.type in {"RET", "NUMPAD_ENTER", "SPACE"} and event.value == "PRESS":
+            self._end_modal(context)
+            if not self._new:
+                return {"CANCELLED"}
+            self.strokes = json.dumps(self._new)
+            return self.execute(context)
+        if event.type == "LEFTMOUSE" and event.value == "PRESS":
+            try:  # the view's matrices are those of its last redraw (see Mark Subject)
+                self._rect = camera_frame_rect(context, self._region,
+                                               context.area.spaces.active.region_3d)
+            except ValueError as e:
+                self._end_modal(context)
+                self.report({"ERROR"}, str(e))
+                return {"CANCELLED"}
+            self._points, self._foreground = [self._mouse(event)], not event.ctrl
+        elif event.type == "MOUSEMOVE" and self._points is not None:
+            self._points.append(self._mouse(event))
+        elif event.type == "LEFTMOUSE" and event.value == "RELEASE" and self._points is not None:
+            try:
+                self._new.append(box_mod.drag_to_stroke(
+                    self._points, self._rect, footage_size(context), self._radius_region(context),
+                    current_footage_frame(context), self._foreground))
+            except ValueError as e:
+                self.report({"WARNING"}, str(e))
+            self._points = None
+        return {"RUNNING_MODAL"}
+
+    def _end_modal(self, context):
+        if self._handle is not None:
+            bpy.types.SpaceView3D.draw_handler_remove(self._handle, "WINDOW")
+            self._handle = None
+        context.workspace.status_text_set(None)
+        context.area.tag_redraw()
+
+    def _draw(self, context):
+        import gpu
+        from gpu_extras.batch import batch_for_shader
+        frame, size = current_footage_frame(context), footage_size(context)
+        lines = [box_mod.stroke_to_region(st, self._rect, size) + (st["foreground"],)
+                 for st in context.scene.s3o.strokes_list() + self._new if st["frame"] == frame]
+        if self._points:
+            lines.append((self._points, self._radius_region(context), self._foreground))
+        shader = gpu.shader.from_builtin("2D_UNIFORM_COLOR")
+        shader.bind()
+        for pts, radius, fg in lines:
+            if len(pts) == 1:
+                pts = [pts[0], (pts[0][0] + 1, pts[0][1])]
+            gpu.state.line_width_set(max(2 * radius, 1.0))
+            shader.uniform_float("color", (0.2, 0.9, 0.3, 0.6) if fg else (0.95, 0.2, 0.2, 0.6))
+            batch_for_shader(shader, "LINE_STRIP", {"pos": pts}).draw(shader)
+        gpu.state.line_width_set(1.0)
+
+
+class S3O_OT_clear_corrections(bpy.types.Operator):
+    """Drop the painted corrections: of the current frame, or of every frame"""
+    bl_idname = "s3o.clear_corrections"
+    bl_label = "Clear Corrections"
+    bl_options = {"REGISTER", "UNDO"}
+
+    all_frames: BoolProperty(name="All Frames", default=True,
+                             description="Drop the strokes of every frame, not only this one's")
+
+    def execute(self, context):
+        s = context.scene.s3o
+        before = s.strokes_list()
+        frame = current_footage_frame(context)
+        kept = [] if self.all_frames else [st for st in before if st.get("frame") != frame]
+        s.set_strokes(kept)
+        self.report({"INFO"}, f"Dropped {len(before) - len(kept)} correction"
+                              f"{'' if len(before) - len(kept) == 1 else 's'}.")
+        return {"FINISHED"}
 
 
 class S3O_OT_run_phase(bpy.types.Operator):
@@ -461,4 +603,5 @@ class S3O_OT_check_native(bpy.types.Operator):
 
 
 classes = (S3O_OT_import_footage, S3O_OT_run_phase, S3O_OT_cancel, S3O_OT_build_rig,
-           S3O_OT_export_glb, S3O_OT_export_fbx, S3O_OT_check_native, S3O_OT_mark_subject)
+           S3O_OT_export_glb, S3O_OT_export_fbx, S3O_OT_check_native, S3O_OT_mark_subject,
+           S3O_OT_paint_corrections, S3O_OT_clear_corrections)

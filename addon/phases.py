@@ -129,19 +129,45 @@ def input_path(path):
 IMAGE_EXTS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".exr", ".webp")
 
 
-def masks_step(native_mod, footage, box, box_frame, settings, cache_root, version):
-    """The step that makes the masks from a box, and the mask folder it writes."""
+def check_strokes(strokes):
+    """The correcting strokes as the native `masks` takes them (see box.drag_to_stroke): a
+    list of {"frame", "points", "foreground", "radius"}; InputPlanError with a sentence."""
+    out = []
+    for i, s in enumerate(strokes or [], 1):
+        try:
+            pts = [[float(p[0]), float(p[1])] for p in s["points"]]
+            stroke = {"frame": int(s["frame"]), "points": pts,
+                      "foreground": bool(s.get("foreground", True)),
+                      "radius": float(s.get("radius", 5.0))}
+        except (KeyError, TypeError, ValueError, IndexError):
+            raise InputPlanError(f"Stroke {i} is not a stroke (frame, points, foreground, "
+                                 "radius); clear the strokes and paint them again.") from None
+        if not pts or stroke["frame"] < 0 or not stroke["radius"] > 0:
+            raise InputPlanError(f"Stroke {i} has no points, a negative frame or no width; clear "
+                                 "the strokes and paint them again.")
+        out.append(stroke)
+    return out
+
+
+def masks_step(native_mod, footage, box, box_frame, settings, cache_root, version, strokes=None):
+    """The step that makes the masks from a box (corrected by `strokes`, check_strokes), and
+    the mask folder it writes."""
     fn = getattr(native_mod, "masks", None)
     if not callable(fn):
         raise PlanError("This build of s3o_native cannot make masks from a box; give mask files, "
                         "or update and rebuild it with scripts/setup.")
     x0, y0, x1, y1 = check_box(box)
+    strokes = check_strokes(strokes)
     seg = {"box": [round(v, 2) for v in (x0, y0, x1, y1)], "box_frame": int(box_frame),
            "working_size": settings.get("working_size"), "flow": settings.get("flow")}
+    if strokes:
+        seg["strokes"] = strokes  # only when there are some: keys of stroke-free runs stay
     key = cache.run_key(MASKS_STEP, footage, "", seg, version)
     folder = cache.run_dir(cache_root, MASKS_STEP, key)
     out = os.path.join(folder, "masks")
     kwargs = {"footage": footage, "out": out, "box": seg["box"], "box_frame": seg["box_frame"]}
+    if strokes:
+        kwargs["strokes"] = strokes
     for k in ("working_size", "flow", "threads"):
         if settings.get(k) is not None:
             kwargs[k] = settings[k]
@@ -153,12 +179,12 @@ def masks_step(native_mod, footage, box, box_frame, settings, cache_root, versio
 
 
 def make_job(native_mod, target, footage, masks, settings, cache_root, offered=None, box=None,
-             box_frame=0):
+             box_frame=0, strokes=None):
     """A jobs.Job running the phases of target on the inputs, cached under cache_root.
 
     With a box (x0, y0, x1, y1 in original pixels, on frame box_frame, 0-based) instead of
-    masks, the job's first step makes the masks from it (native `masks`), and the phases read
-    those. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
+    masks, the job's first step makes the masks from it (native `masks`, corrected by the
+    `strokes` painted over the footage, check_strokes), and the phases read those. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
     when the last phase is preprocessing).
     """
     footage = input_path(footage)
@@ -173,7 +199,7 @@ def make_job(native_mod, target, footage, masks, settings, cache_root, offered=N
     masks_key = None
     if box is not None:
         step, masks, masks_key = masks_step(native_mod, footage, box, box_frame, settings,
-                                            cache_root, version)
+                                            cache_root, version, strokes)
         steps.append(step)
     for phase in names:
         key = cache.run_key(phase, footage, masks, settings_for(phase, settings), version,

@@ -1,4 +1,6 @@
 """Settings the panel shows: per scene (inputs, phase settings, rig choices) and preferences."""
+import json
+
 import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
@@ -36,6 +38,13 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                                          "footage (top-left origin), made by Mark Subject")
     box_frame: IntProperty(name="Box Frame", default=0, min=0,
                            description="The footage frame (0-based) the box is drawn on")
+    strokes: StringProperty(
+        name="Strokes", default="[]", options={"HIDDEN"},
+        description="Corrections of the masks made from the box, painted by Paint Corrections "
+                    "(JSON: frame, points and radius in footage pixels, subject or background)")
+    stroke_radius: FloatProperty(
+        name="Brush Radius", default=6.0, min=0.5, max=200.0, precision=1,
+        description="Radius in footage pixels of the brush Paint Corrections paints with")
     clip: PointerProperty(name="Clip", type=bpy.types.MovieClip,
                           description="The footage as a movie clip (made by Import Footage)")
     fps: FloatProperty(name="Frame Rate", default=0.0, min=0.0, max=1000.0,
@@ -74,6 +83,18 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
     def box_or_none(self):
         """The box when the masks come from one, else None."""
         return tuple(self.box) if self.mask_source == "BOX" else None
+
+    def strokes_list(self):
+        """The painted strokes (a list of dicts, box.drag_to_stroke's form); [] when the
+        property holds none or was edited into something that is not JSON."""
+        try:
+            value = json.loads(self.strokes or "[]")
+        except ValueError:
+            return []
+        return value if isinstance(value, list) else []
+
+    def set_strokes(self, strokes):
+        self.strokes = json.dumps(list(strokes), separators=(",", ":"))
 
     def native_settings(self):
         """Keyword settings for the phases (see phases.py)."""

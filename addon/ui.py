@@ -1,6 +1,7 @@
 """The sidebar panel (View3D > Sidebar > S3O), in the order of the work."""
 import bpy
 
+from . import box as box_mod
 from . import jobs, native, phases, props
 from .operators import PHASE_ITEMS, STATE, cache_root
 
@@ -38,6 +39,13 @@ class S3O_PT_footage(_Panel, bpy.types.Panel):
             if s.box[2] > s.box[0] and s.box[3] > s.box[1]:
                 col.label(text=f"Frame {s.box_frame}: ({s.box[0]:.0f}, {s.box[1]:.0f}) to "
                                f"({s.box[2]:.0f}, {s.box[3]:.0f})", icon="OBJECT_HIDDEN")
+                row = col.row(align=True)
+                row.operator("s3o.paint_corrections", icon="BRUSH_DATA")
+                row.prop(s, "stroke_radius", text="Radius")
+                strokes = s.strokes_list()
+                col.label(text=box_mod.stroke_summary(strokes), icon="GREASEPENCIL")
+                if strokes:
+                    col.operator("s3o.clear_corrections", icon="X")
             else:
                 col.label(text="Drag a box around the subject over the camera view.",
                           icon="INFO")

@@ -409,7 +409,7 @@ def _bundle_phase(name):
     return fn
 coarse = _bundle_phase("coarse")
 fine = _bundle_phase("fine")
-def masks(footage, out, *, box, box_frame=0, working_size=480, flow="dis", dis_preset="medium", threads=0, progress=None, cancel=None):
+def masks(footage, out, *, box, box_frame=0, working_size=480, flow="dis", dis_preset="medium", threads=0, strokes=None, progress=None, cancel=None):
     """Writes one mask per frame of a frame folder: the box, filled."""
     import cv2, numpy as np
     if not os.path.exists(footage):
@@ -417,7 +417,7 @@ def masks(footage, out, *, box, box_frame=0, working_size=480, flow="dis", dis_p
     names = sorted(n for n in os.listdir(footage) if n.lower().endswith((".jpg", ".png")))
     if not 0 <= box_frame < len(names):
         raise InputError(f"The box is on frame {{box_frame}} but the footage has {{len(names)}} frames.")
-    CALLS.append(("masks", dict(out=out, box=list(box), box_frame=box_frame)))
+    CALLS.append(("masks", dict(out=out, box=list(box), box_frame=box_frame, strokes=strokes)))
     _work("masks", progress, cancel)
     h, w = cv2.imread(os.path.join(footage, names[0])).shape[:2]
     os.makedirs(out, exist_ok=True)

@@ -1,5 +1,6 @@
 """Masks from a box (issue 8) in the add-on: the arithmetic of a rectangle dragged over the
-camera view, the Mark Subject operator, and phases that make their masks from the box first.
+camera view and of strokes painted over it, the Mark Subject and Paint Corrections
+operators, and phases that make their masks from the box (and strokes) first.
 
 blender -b --factory-startup --python-exit-code 1 --python blender_tests/test_box.py
 
@@ -8,6 +9,7 @@ part: the box reaches the native `masks` call in footage pixels, the phases read
 wrote, a second run finds everything in the cache, and bad boxes are refused with a sentence.
 (The drag itself, in a real window, is in test_ui.py.)
 """
+import json
 import os
 import sys
 
@@ -57,6 +59,25 @@ def body(c):
     except ValueError as e:
         c.check("camera" in str(e), f"frame behind the view: {e}")
 
+    # 1b. A stroke painted over the same frame: footage pixels, the brush's radius scaled with
+    #     them (the region shows the 160-pixel footage 320 pixels wide), points off the frame
+    #     dropped, the same point twice kept once.
+    st = box.drag_to_stroke([(40, 270), (200, 150), (200, 150), (500, 150)], rect, (160, 120), 10,
+                            frame=3, foreground=False)
+    c.check(st == {"frame": 3, "points": [[0.0, 0.0], [80.0, 60.0]], "foreground": False,
+                   "radius": 5.0}, f"a stroke in footage pixels: {st}")
+    pts, radius = box.stroke_to_region(st, rect, (160, 120))
+    c.check(pts == [(40.0, 270.0), (200.0, 150.0)] and radius == 10.0,
+            f"and drawn back where it was painted: {pts} {radius}")
+    try:
+        box.drag_to_stroke([(0, 0), (10, 10)], rect, (160, 120), 10, frame=0)
+        c.check(False, "a stroke off the frame is refused")
+    except ValueError as e:
+        c.check("missed the footage" in str(e), f"a stroke off the frame: {e}")
+    c.check(box.stroke_summary([st, dict(st, foreground=True), dict(st, frame=4)]) ==
+            "3 strokes on 2 frames: 1 subject, 2 background" and
+            box.stroke_summary([]) == "No corrections painted.", "the panel's line on the strokes")
+
     # 2. The operator stores the box (as a drag ends, or from a script).
     s = bpy.context.scene.s3o
     s.footage = fdir
@@ -75,6 +96,31 @@ def body(c):
     text = common.draw_panel(s3o.ui.S3O_PT_footage, bpy.context)
     c.check("Frame 2: (30, 20) to (110, 100)" in text.text() and
             text.buttons("s3o.mark_subject"), f"the panel shows the box: {text.text()!r}")
+    c.check(text.buttons("s3o.paint_corrections") and "No corrections painted." in text.text()
+            and not text.buttons("s3o.clear_corrections"),
+            f"and offers to paint corrections, none yet: {text.text()!r}")
+
+    # 2b. Paint Corrections adds strokes (as painting ends, or from a script); bad ones are
+    #     refused with a sentence and change nothing; Clear Corrections drops them.
+    fix = [{"frame": 1, "points": [[40, 50], [60, 50]], "foreground": False, "radius": 4},
+           {"frame": 4, "points": [[70, 60]], "foreground": True, "radius": 6}]
+    r = bpy.ops.s3o.paint_corrections(strokes=json.dumps(fix))
+    c.check(r == {"FINISHED"} and s.strokes_list() == fix, f"the strokes are kept: {s.strokes_list()}")
+    for bad, why in (("[{\"frame\": 1}]", "not strokes"),
+                     (json.dumps([dict(fix[0], points=[[500, 50]])]), "outside")):
+        try:
+            r = bpy.ops.s3o.paint_corrections(strokes=bad)
+        except RuntimeError as e:
+            r = str(e)
+        c.check(why in str(r) and s.strokes_list() == fix, f"bad strokes are refused ({why}): {r}")
+    text = common.draw_panel(s3o.ui.S3O_PT_footage, bpy.context)
+    c.check("2 strokes on 2 frames: 1 subject, 1 background" in text.text() and
+            text.buttons("s3o.clear_corrections"), f"the panel counts them: {text.text()!r}")
+    bpy.context.scene.frame_set(bpy.context.scene.frame_start + 1)
+    bpy.ops.s3o.clear_corrections(all_frames=False)
+    c.check(s.strokes_list() == fix[1:], f"clearing this frame keeps the others: {s.strokes_list()}")
+    bpy.ops.s3o.clear_corrections()
+    c.check(s.strokes_list() == [], "clearing all drops them all")
 
     # 3. Phases from the box: masks first, then the phases on the masks it wrote.
     blend = os.path.join(tmp, "shot.blend")
@@ -101,9 +147,19 @@ def body(c):
     c.check(job2.snapshot()["from_cache"] == ["masks", "preprocess", "coarse", "fine"] and
             not fake.CALLS and bundle_dir2 == bundle_dir,
             f"a second run finds every step in the cache: {job2.snapshot()['from_cache']}")
+    c.check(calls["masks"]["strokes"] is None, "without corrections no strokes are passed")
     s.box = (30, 20, 120, 100)
     job3, bundle_dir3 = s3o.operators.make_job(bpy.context, "all")
     c.check(bundle_dir3 != bundle_dir, "another box is another result")
+    bpy.ops.s3o.paint_corrections(strokes=json.dumps(fix))
+    job4, bundle_dir4 = s3o.operators.make_job(bpy.context, "all")
+    c.check(bundle_dir4 != bundle_dir3, "corrections make other masks, so another result")
+    fake.CALLS.clear()
+    job4.run()
+    calls = dict(fake.CALLS)
+    c.check(job4.snapshot()["state"] == "done" and calls["masks"]["strokes"] == fix,
+            f"the strokes reach the native call: {calls.get('masks')}")
+    bpy.ops.s3o.clear_corrections()
     s.mask_source = "FILES"
     s.masks = ""
     try:
@@ -118,9 +174,24 @@ def body(c):
     a = batch.parse(["--footage", fdir, "--box", "30,20,110,100", "--box-frame", "2",
                      "--out", os.path.join(tmp, "b.blend")])
     c.check(a.box == (30.0, 20.0, 110.0, 100.0) and a.box_frame == 2, f"--box parsed: {a.box}")
+    strokes_file = os.path.join(tmp, "strokes.json")
+    with open(strokes_file, "w") as f:
+        json.dump({"strokes": fix}, f)
+    a = batch.parse(["--footage", fdir, "--box", "30,20,110,100", "--strokes", strokes_file,
+                     "--out", os.path.join(tmp, "b.blend")])
+    c.check(a.strokes == fix, f"--strokes read: {a.strokes}")
+    broken = os.path.join(tmp, "broken.json")
+    with open(broken, "w") as f:
+        f.write("[{")
     for argv, want in ((["--footage", fdir, "--box", "1,2,3", "--out", "x.blend"], "four numbers"),
                        (["--footage", fdir, "--box", "1,2,3,4", "--masks", fdir, "--out", "x.blend"],
-                        "not both")):
+                        "not both"),
+                       (["--footage", fdir, "--masks", fdir, "--strokes", strokes_file, "--out",
+                         "x.blend"], "give --box too"),
+                       (["--footage", fdir, "--box", "1,2,3,4", "--strokes", broken, "--out",
+                         "x.blend"], "not JSON"),
+                       (["--footage", fdir, "--box", "1,2,3,4", "--strokes", broken + "x", "--out",
+                         "x.blend"], "cannot be read")):
         try:
             batch.parse(argv)
             c.check(False, f"{argv} is refused")

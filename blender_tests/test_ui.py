@@ -7,6 +7,8 @@ skips when xvfb-run is missing). In the window:
 - Run Phase runs modally: progress advances in the panel's bar while the interface keeps
   drawing; an Esc pressed in the window cancels the worker; a second run finishes;
 - Build Rig is one undo step: undo removes the rig, redo brings it back;
+- Mark Subject turns a drag into the box, and Paint Corrections a Ctrl-drag into a background
+  stroke, both in footage pixels;
 - screenshots of the panel (during and after a run) and of the rig over the footage are saved
   in blender_tests/output/ for a person to look at (panel_running.png, panel.png, rig.png,
   window.png).
@@ -297,6 +299,42 @@ def scenario():
             f"the dragged rectangle is the box in footage pixels: {got} (wanted {want})")
     c.check(s.box_frame == 5 - bpy.context.scene.frame_start,
             f"on the frame showing: {s.box_frame}")
+
+    # 6. Paint Corrections: a Ctrl-drag over the camera view is a background stroke in footage
+    #    pixels on the frame showing, with the brush's radius in footage pixels; Enter keeps it.
+    s.set_strokes([])
+    s.stroke_radius = 8.0
+    want = [(0.3 * size[0], 0.5 * size[1]), (0.45 * size[0], 0.55 * size[1]), (0.6 * size[0], 0.5 * size[1])]
+    left, bottom, right, top = rect
+    path = [(left + u * (right - left) / size[0], top - v * (top - bottom) / size[1]) for u, v in want]
+    with override():
+        r = bpy.ops.s3o.paint_corrections("INVOKE_DEFAULT")
+    c.check(r == {"RUNNING_MODAL"}, f"Paint Corrections waits for strokes in the camera view: {r}")
+    yield 0.2
+    points = [(region.x + round(px), region.y + round(py)) for px, py in path]
+    win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=points[0][0], y=points[0][1], ctrl=True)
+    win.event_simulate(type="LEFTMOUSE", value="PRESS", x=points[0][0], y=points[0][1], ctrl=True)
+    for wx, wy in points[1:]:
+        win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=wx, y=wy, ctrl=True)
+        yield 0.1
+    win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=points[-1][0], y=points[-1][1], ctrl=True)
+    yield 0.1
+    win.event_simulate(type="RET", value="PRESS", x=points[-1][0], y=points[-1][1])
+    win.event_simulate(type="RET", value="RELEASE", x=points[-1][0], y=points[-1][1])
+    for _ in range(20):
+        yield 0.1
+        if bpy.context.scene.s3o.strokes_list():
+            break
+    s = bpy.context.scene.s3o
+    strokes = s.strokes_list()
+    ok = len(strokes) == 1
+    st = strokes[0] if ok else {}
+    ends = (st.get("points") or [[0, 0]])[0], (st.get("points") or [[0, 0]])[-1]
+    c.check(ok and st["foreground"] is False and st["frame"] == 5 - bpy.context.scene.frame_start
+            and all(abs(g - w) <= 1.5 * px for e, t in zip(ends, (want[0], want[-1])) for g, w in zip(e, t))
+            and abs(st["radius"] - 8.0) < 0.05,
+            f"the Ctrl-drag is a background stroke in footage pixels: {strokes} (wanted {want[0]} to "
+            f"{want[-1]}, radius 8)")
     common.rmtree(tmp)
 
 

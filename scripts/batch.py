@@ -2,7 +2,8 @@
 
 One clip:
   blender -b --python scripts/batch.py -- --footage X --masks Y --out result.blend
-  blender -b --python scripts/batch.py -- --footage X --box X0,Y0,X1,Y1 [--box-frame N] --out ...
+  blender -b --python scripts/batch.py -- --footage X --box X0,Y0,X1,Y1 [--box-frame N]
+          [--strokes S.json] --out ...
           [--glb result.glb] [--fbx result.fbx] [--bundle B] [--cache DIR] [settings]
 Every clip of a folder (each subfolder with frames/ or a video, and masks/ or a mask video; a
 bundle/ folder in it is used instead of running the phases), skipping those already converted:
@@ -18,6 +19,7 @@ and the exit code is that of the worst failure.
 """
 import argparse
 import importlib.util
+import json
 import os
 import sys
 import time
@@ -86,6 +88,9 @@ def parse(argv):
     p.add_argument("--box", help="instead of --masks: X0,Y0,X1,Y1 (pixels of the footage) around "
                                  "the subject on one frame; the masks are made from it")
     p.add_argument("--box-frame", type=int, default=0, help="the frame (0-based) of --box")
+    p.add_argument("--strokes", help="with --box: a JSON file of strokes correcting the masks, a "
+                                     "list of {frame, points [[x, y], ...], foreground, radius} "
+                                     "in pixels of the footage")
     p.add_argument("--out", help="the .blend to write")
     p.add_argument("--glb", nargs="?", const=True, default=None,
                    help="also write a glTF binary (a path; in folder mode no value)")
@@ -151,6 +156,20 @@ def parse(argv):
             raise BatchError("--box must be four numbers X0,Y0,X1,Y1 in pixels of the footage.")
     if args.box_frame < 0:
         raise BatchError("--box-frame must be a frame index, 0 or more.")
+    if args.strokes is not None:
+        if args.box is None:
+            raise BatchError("--strokes correct the masks made from --box; give --box too.")
+        try:
+            with open(args.strokes) as f:
+                value = json.load(f)
+        except OSError:
+            raise BatchError(f"The strokes file {args.strokes} cannot be read.") from None
+        except ValueError as e:
+            raise BatchError(f"The strokes file {args.strokes} is not JSON: {e}") from None
+        value = value.get("strokes") if isinstance(value, dict) else value
+        if not isinstance(value, list):
+            raise BatchError(f"The strokes file {args.strokes} must hold a list of strokes.")
+        args.strokes = value
     if args.working_size < 64:
         raise BatchError("--working-size must be at least 64 pixels.")
     if not 0.0 < args.merge_threshold < 1.0:
@@ -179,7 +198,8 @@ def run_phases(s3o, args, footage, masks, cache_root, label):
         box = getattr(args, "box", None)
         job, bundle_dir = s3o.phases.make_job(st.module, args.phases, footage, masks,
                                               settings(args), cache_root, offered=st.phases,
-                                              box=box, box_frame=getattr(args, "box_frame", 0))
+                                              box=box, box_frame=getattr(args, "box_frame", 0),
+                                              strokes=getattr(args, "strokes", None))
     except s3o.phases.InputPlanError as e:
         raise BatchError(str(e), EXIT_INPUT) from None
     except s3o.phases.PlanError as e:

@@ -1,8 +1,8 @@
 // s3o: the command line of the native library.
 //
 //   s3o PHASE --footage PATH --masks PATH --out DIR [--cache DIR] [--threads N] ...
-//   s3o PHASE --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] --out DIR ...
-//   s3o masks --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] --out MASK_DIR
+//   s3o PHASE --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] [--strokes FILE] --out DIR ...
+//   s3o masks --footage PATH --box X0,Y0,X1,Y1 [--box-frame N] [--strokes FILE] --out MASK_DIR
 //   s3o info PATH
 //
 // Exit codes: 0 success, 2 bad input (one sentence naming the file or setting),
@@ -28,6 +28,7 @@
 #include "s3o/pipeline/masks_cache.h"
 #include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
+#include "s3o/segmentation/strokes.h"
 #include "s3o/pipeline/report.h"
 #include "s3o/segmentation/segmentation.h"
 
@@ -105,9 +106,13 @@ s3o::FlowOptions flow_options(const std::string& method, const std::string& dis_
   return f;
 }
 
+const char* const kStrokesHelp =
+    "JSON file of strokes correcting the masks: a list of {\"frame\": N, \"points\": [[x, y], ...], "
+    "\"foreground\": true|false, \"radius\": R} (original pixels; false marks background)";
+
 struct CommonArgs {
   std::string footage, masks, out, cache, flow = "dis", dis_preset = "medium";
-  std::string box;
+  std::string box, strokes;
   int box_frame = 0;
   int threads = 0, working_size = 480;
   double fps = 0;
@@ -120,8 +125,10 @@ struct CommonArgs {
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
 
   s3o::SegmentationOptions segmentation_options() const {
-    return s3o::box_segmentation_options(parse_box(box), box_frame, working_size,
-                                         flow_options(flow, dis_preset));
+    s3o::SegmentationOptions o = s3o::box_segmentation_options(parse_box(box), box_frame, working_size,
+                                                               flow_options(flow, dis_preset));
+    if (!strokes.empty()) o.strokes = s3o::read_strokes(strokes);
+    return o;
   }
 
   // --masks, or the masks made from --box (and cached): the folder the phases read.
@@ -214,6 +221,7 @@ void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
   cmd->add_option("--box-frame", a.box_frame, "the frame (0-based) the box is drawn on")
       ->capture_default_str()
       ->needs(box);
+  cmd->add_option("--strokes", a.strokes, kStrokesHelp)->needs(box);
   auto* out = cmd->add_option("--out", a.out, out_required ? "bundle folder to write"
                                                            : "folder for a report (optional)");
   if (out_required) out->required();
@@ -267,7 +275,7 @@ int run_phase(CommonArgs a, s3o::PhaseResult (*phase)(const s3o::PhaseOptions&,
 }
 
 struct MaskArgs {
-  std::string footage, box, out, flow = "dis", dis_preset = "medium";
+  std::string footage, box, strokes, out, flow = "dis", dis_preset = "medium";
   int box_frame = 0, threads = 0, working_size = 480;
   bool quiet = false, json_output = false;
 };
@@ -275,8 +283,9 @@ struct MaskArgs {
 int run_masks(const MaskArgs& a) {
   Reporter reporter(a.quiet);
   s3o::Progress progress(std::ref(reporter), g_cancel);
-  const s3o::SegmentationOptions o = s3o::box_segmentation_options(
+  s3o::SegmentationOptions o = s3o::box_segmentation_options(
       parse_box(a.box), a.box_frame, a.working_size, flow_options(a.flow, a.dis_preset));
+  if (!a.strokes.empty()) o.strokes = s3o::read_strokes(a.strokes);
   s3o::require(a.threads >= 0 && a.threads <= 256,
                "the thread count must be between 0 (all cores) and 256");
   s3o::set_thread_count(a.threads);
@@ -357,6 +366,7 @@ int main(int argc, char** argv) {
       ->required();
   masks->add_option("--box-frame", mask_args.box_frame, "the frame (0-based) the box is drawn on")
       ->capture_default_str();
+  masks->add_option("--strokes", mask_args.strokes, kStrokesHelp);
   masks->add_option("--out", mask_args.out, "mask folder to write (%05d.png, 0/255)")->required();
   masks->add_option("--threads", mask_args.threads, "worker threads, 0 = all cores")
       ->capture_default_str();

@@ -23,6 +23,7 @@
 #include "s3o/pipeline/preprocess.h"
 #include "s3o/pipeline/report.h"
 #include "s3o/segmentation/segmentation.h"
+#include "s3o/segmentation/strokes.h"
 
 namespace py = pybind11;
 using nlohmann::json;
@@ -258,7 +259,8 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
-      "learn_skeleton", "rest_prior", "texture", "limb_plane", "box", "box_frame", "masks_from_box"};
+      "learn_skeleton", "rest_prior", "texture", "limb_plane", "box", "box_frame", "strokes",
+      "masks_from_box"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -295,6 +297,19 @@ s3o::FlowOptions flow_options(const std::string& method, const std::string& dis_
   return f;
 }
 
+// The strokes= of masks() and the phases: None, or a list of dicts as segmentation/strokes.h
+// reads them (frame, points, foreground, radius).
+std::vector<s3o::MaskStroke> strokes_from_python(const py::object& strokes) {
+  if (strokes.is_none()) return {};
+  std::string text;
+  try {
+    text = py::module_::import("json").attr("dumps")(strokes).cast<std::string>();
+  } catch (const py::error_already_set&) {
+    throw s3o::InputError("strokes must be a list of dicts with frame, points, foreground and radius");
+  }
+  return s3o::strokes_from_json(json::parse(text), "strokes");
+}
+
 // Binds a phase: f(footage, masks, out, *, progress=None, cancel=None, **settings) -> dict.
 // With box=(x0, y0, x1, y1) (and box_frame) and masks None, the masks are made from the box
 // and cached first, as the CLI's --box does.
@@ -316,6 +331,9 @@ void def_phase(py::module_& m, const char* name, Phase phase, const char* doc) {
           seg = s3o::box_segmentation_options(kw["box"].cast<std::vector<double>>(), box_frame,
                                               options.preprocess.footage.working_size,
                                               options.preprocess.flow);
+          if (kw.contains("strokes")) seg->strokes = strokes_from_python(kw["strokes"]);
+        } else if (kw.contains("strokes") && !kw["strokes"].is_none()) {
+          throw s3o::InputError("strokes correct the masks made from a box; give box= with them");
         }
         PythonProgress runner(progress, cancel);
         const s3o::PhaseResult r = runner.run([&](const s3o::Progress& pr) {
@@ -402,7 +420,7 @@ PYBIND11_MODULE(s3o_native, m) {
             "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
             "mesh_vertices, symmetry, fresh, debug_pictures, masks_from_box (the masks were\n"
             "made by masks(): every fit then uses the silhouette loss meant for made masks;\n"
-            "box= sets it). Returns a summary dict with\n"
+            "box= sets it; with box=, box_frame= and strokes= as masks() takes them). Returns a summary dict with\n"
             "'bundle', 'canonical_frame', 'canonical_iou', 'bones', 'phases', ...");
 
   def_phase(m, "fine", &s3o::run_fine,
@@ -418,9 +436,10 @@ PYBIND11_MODULE(s3o_native, m) {
       "masks",
       [](const std::string& footage, const std::string& out, const std::vector<double>& box,
          int box_frame, int working_size, const std::string& flow, const std::string& dis_preset,
-         int threads, py::object progress, std::shared_ptr<s3o::CancelToken> cancel) {
-        const s3o::SegmentationOptions o = s3o::box_segmentation_options(
+         int threads, py::object strokes, py::object progress, std::shared_ptr<s3o::CancelToken> cancel) {
+        s3o::SegmentationOptions o = s3o::box_segmentation_options(
             box, box_frame, working_size, flow_options(flow, dis_preset));
+        o.strokes = strokes_from_python(strokes);
         s3o::require(threads >= 0 && threads <= 256,
                      "the thread count must be between 0 (all cores) and 256");
         PythonProgress runner(progress, cancel);
@@ -432,10 +451,13 @@ PYBIND11_MODULE(s3o_native, m) {
       },
       py::arg("footage"), py::arg("out"), py::kw_only(), py::arg("box"), py::arg("box_frame") = 0,
       py::arg("working_size") = 480, py::arg("flow") = "dis", py::arg("dis_preset") = "medium",
-      py::arg("threads") = 0, py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
+      py::arg("threads") = 0, py::arg("strokes") = py::none(), py::arg("progress") = py::none(),
+      py::arg("cancel") = nullptr,
       "Make a mask for every frame of the footage from a box (x0, y0, x1, y1, pixels of the\n"
       "original frames) around the subject on frame box_frame (0-based), and write them as a\n"
-      "mask folder at out (%05d.png, 0/255). Returns a dict: masks, frames, original_size,\n"
+      "mask folder at out (%05d.png, 0/255). strokes: corrections, a list of dicts\n"
+      "{'frame': N, 'points': [[x, y], ...], 'foreground': True, 'radius': 5} (original\n"
+      "pixels; foreground False marks background), obeyed on their frames and carried on. Returns a dict: masks, frames, original_size,\n"
       "working_size, box, box_frame, area_fraction (per frame), seconds.");
   m.def(
       "read_bundle",

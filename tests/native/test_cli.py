@@ -269,3 +269,40 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     assert "cancelled" in err
     assert not (tmp_path / "c").exists()
     assert not [p for p in tmp_path.iterdir() if ".partial" in p.name]
+
+
+def test_masks_with_strokes_and_bad_stroke_files(cli, clip, tmp_path):
+    """s3o masks --strokes FILE: a background stroke across the disc clears it on its frame;
+    a stroke file that is missing, not JSON or wrong is exit 2 naming it, and nothing is
+    written."""
+    frames, masks = clip
+    truth3 = cv2.imread(str(masks / "00003.png"), 0)
+    ys, xs = np.nonzero(truth3)
+    cx, cy = int(round(xs.mean())), int(round(ys.mean()))
+    strokes = tmp_path / "strokes.json"
+    strokes.write_text(json.dumps({"strokes": [
+        {"frame": 3, "points": [[cx - 40, cy], [cx + 40, cy]], "foreground": False, "radius": 3}]}))
+    box = ",".join(str(v) for v in box_around(cv2.imread(str(masks / "00002.png"), 0)))
+    out = tmp_path / "masks"
+    r = run(cli, "masks", "--footage", frames, "--box", box, "--box-frame", 2, "--strokes", strokes,
+            "--out", out, "--threads", 2, "--quiet")
+    assert r.returncode == 0, r.stderr
+    made = cv2.imread(str(out / "00003.png"), 0)
+    assert made[cy - 2:cy + 3, cx - 20:cx + 21].max() == 0
+    assert made[cy - 10, cx] > 0  # the disc above the stroke stays
+
+    for text, needle in (("[{\"frame\": 3,", "not JSON"), ("[{\"frame\": 3}]", "points"),
+                         ("[{\"frame\": 30, \"points\": [[1, 2]]}]", "frame 30")):
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        r = run(cli, "masks", "--footage", frames, "--box", box, "--strokes", bad,
+                "--out", tmp_path / "none", "--quiet")
+        assert r.returncode == 2 and needle in r.stderr, r.stderr
+        assert not (tmp_path / "none").exists()
+    r = run(cli, "masks", "--footage", frames, "--box", box, "--strokes", tmp_path / "missing.json",
+            "--out", tmp_path / "none", "--quiet")
+    assert r.returncode == 2 and "missing.json" in r.stderr, r.stderr
+    # on a phase, strokes need the box they correct
+    r = run(cli, "coarse", "--footage", frames, "--masks", masks, "--strokes", strokes,
+            "--out", tmp_path / "b")
+    assert r.returncode == 2 and "--box" in r.stderr, r.stderr

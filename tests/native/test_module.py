@@ -203,3 +203,46 @@ def test_masks_refuse_bad_boxes_and_write_nothing(native, clip, tmp_path):
         assert not out.exists()
     with pytest.raises(native.InputError, match="four numbers"):
         native.masks(str(frames), str(out), box=[1, 2, 3])
+
+
+def _stroke_across_the_disc(mask, frame):
+    """A background stroke through the middle of the disc of `mask` (frame `frame`)."""
+    ys, xs = np.nonzero(mask)
+    cx, cy = float(xs.mean()), float(ys.mean())
+    return {"frame": frame, "points": [[cx - 40, cy], [cx + 40, cy]], "foreground": False,
+            "radius": 3}, (int(round(cx)), int(round(cy)))
+
+
+def test_strokes_correct_the_masks(native, clip, tmp_path):
+    """masks(strokes=...): a background stroke across the disc on frame 3 clears it there and
+    the rest of the disc stays; bad strokes are clear errors that write nothing."""
+    import glob
+    frames, masks = clip
+    truth = [cv2.imread(p, 0) for p in sorted(glob.glob(str(masks / "*.png")))]
+    stroke, (cx, cy) = _stroke_across_the_disc(truth[3], 3)
+    out = tmp_path / "masks"
+    native.masks(str(frames), str(out), box=box_around(truth[2]), box_frame=2, threads=2,
+                 strokes=[stroke])
+    made = cv2.imread(str(out / "00003.png"), 0)
+    assert made[cy - 2:cy + 3, cx - 20:cx + 21].max() == 0  # cleared under the stroke
+    rest = truth[3].copy()
+    rest[cy - 4:cy + 5, :] = 0
+    assert _iou(np.where(np.abs(np.arange(made.shape[0]) - cy)[:, None] > 4, made, 0), rest) > 0.8
+    # without the stroke the middle is subject
+    plain = tmp_path / "plain"
+    native.masks(str(frames), str(plain), box=box_around(truth[2]), box_frame=2, threads=2)
+    assert cv2.imread(str(plain / "00003.png"), 0)[cy, cx] > 0
+
+    bad = tmp_path / "bad"
+    for strokes, words in (([dict(stroke, frame=99)], "stroke 1 is on frame 99"),
+                           ([{"frame": 0}], "stroke 1 needs \"points\""),
+                           ([stroke, dict(stroke, points=[[5000, 10]])], "stroke 2 has the point"),
+                           ([{"frame": 0, "points": [[1, 2]], "foreground": "no"}], "foreground"),
+                           ([object()], "list of dicts")):
+        with pytest.raises(native.InputError, match=words):
+            native.masks(str(frames), str(bad), box=box_around(truth[2]), strokes=strokes)
+        assert not bad.exists()
+    # strokes correct masks made from a box: a phase given mask files refuses them
+    with pytest.raises(native.InputError, match="give box="):
+        native.coarse(str(frames), str(masks), str(tmp_path / "b"), strokes=[stroke],
+                      cache=str(tmp_path / "cache"))

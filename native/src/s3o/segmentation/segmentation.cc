@@ -21,6 +21,7 @@
 #include "s3o/segmentation/frames.h"
 #include "s3o/segmentation/graph_cut.h"
 #include "s3o/segmentation/propagation.h"
+#include "s3o/segmentation/strokes.h"
 #include "s3o/segmentation/recovery.h"
 
 namespace s3o {
@@ -621,14 +622,7 @@ std::string segmentation_fingerprint(const SegmentationOptions& o) {
   nlohmann::json j;
   j["box"] = {o.box_x0, o.box_y0, o.box_x1, o.box_y1};
   j["box_frame"] = o.box_frame;
-  nlohmann::json strokes = nlohmann::json::array();
-  for (const auto& s : o.strokes) {
-    nlohmann::json points = nlohmann::json::array();
-    for (const auto& p : s.points) points.push_back({p.x, p.y});
-    strokes.push_back({{"frame", s.frame}, {"points", points}, {"foreground", s.foreground},
-                       {"radius", s.radius}});
-  }
-  j["strokes"] = strokes;
+  j["strokes"] = strokes_to_json(o.strokes);
   j["working_size"] = o.working_size;
   j["flow"] = {o.flow.method, o.flow.dis_preset, o.flow.fb_alpha, o.flow.fb_beta};
   j["box_method"] = {o.box_method, o.box_iterations, o.box_background_components, o.box_seed,
