@@ -75,6 +75,55 @@ def apply_clip(scene, clip, fps=None):
     scene.active_clip = clip
 
 
+MASKS_CLIP = "S3O masks"  # the clip of the masks shown over the footage (show_masks)
+
+
+def show_masks(camera_data, folder, alpha=0.5):
+    """The masks of `folder` (one image per frame) in front of the camera's view at `alpha`,
+    so the subject shows lighter and the rest darker: where they are wrong is where to paint
+    corrections. Replaces masks shown before. FootageError when the folder holds none."""
+    files = frame_files(folder) if folder and os.path.isdir(folder) else []
+    if not files:
+        raise FootageError(f"The mask folder {folder} holds no masks; make them first.")
+    hide_masks(camera_data)
+    try:
+        clip = bpy.data.movieclips.load(os.path.join(folder, files[0]), check_existing=False)
+    except RuntimeError as e:
+        raise FootageError(f"Blender could not open the masks in {folder} ({e}).") from None
+    clip.name = MASKS_CLIP
+    clip.frame_start = 1
+    camera_data.show_background_images = True
+    bg = camera_data.background_images.new()
+    bg.source = "MOVIE_CLIP"
+    bg.clip = clip
+    bg.use_camera_clip = False
+    bg.alpha = alpha
+    bg.display_depth = "FRONT"
+    bg.frame_method = "STRETCH"
+    return bg
+
+
+def masks_shown(camera_data):
+    return any(bg.clip is not None and bg.clip.name.startswith(MASKS_CLIP)
+               for bg in camera_data.background_images)
+
+
+def hide_masks(camera_data):
+    """Takes the masks show_masks put in front away (and their clips, when nothing else
+    uses them)."""
+    gone = []
+    for bg in list(camera_data.background_images):
+        if bg.clip is not None and bg.clip.name.startswith(MASKS_CLIP):
+            gone.append(bg.clip)
+            camera_data.background_images.remove(bg)
+    # Removing a background image leaves its clip's user count as it was, so look for uses.
+    for clip in gone:
+        used = (any(b.clip == clip for cam in bpy.data.cameras for b in cam.background_images) or
+                any(sc.active_clip == clip for sc in bpy.data.scenes))
+        if not used and clip.name in bpy.data.movieclips:
+            bpy.data.movieclips.remove(clip)
+
+
 def show_behind(camera_data, clip):
     """The clip as the camera's background, filling the camera frame."""
     camera_data.show_background_images = True

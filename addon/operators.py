@@ -15,6 +15,8 @@ PHASE_ITEMS = [
     ("coarse", "Coarse", "Skeleton and coarse shape (runs preprocessing first if needed)"),
     ("fine", "Fine", "Motion and fine shape (runs the earlier phases first if needed)"),
     ("all", "All", "Every phase, then the rig"),
+    (phases.MASKS_ONLY, "Make Masks", "Only the masks from the box and the corrections, shown over "
+                                      "the footage to check them"),
 ]
 
 
@@ -447,6 +449,11 @@ class S3O_OT_run_phase(bpy.types.Operator):
             bundle_dir = (last or {}).get("bundle") if isinstance(last, dict) else None
             bundle_dir = bundle_dir or STATE.bundle_dir
             self.report({"INFO"}, "S3O " + STATE.last)
+            made = job.results.get(phases.MASKS_STEP)
+            if isinstance(made, dict) and made.get("masks"):
+                context.scene.s3o.made_masks = made["masks"]
+                if STATE.target == phases.MASKS_ONLY:
+                    show_made_masks(context, self)
             if bundle_dir and bundle_mod.is_bundle(bundle_dir):
                 context.scene.s3o.bundle = bundle_dir
                 if context.scene.s3o.build_after:
@@ -462,6 +469,39 @@ class S3O_OT_run_phase(bpy.types.Operator):
             self.report({"ERROR"}, snap["error"])
         _redraw(context)
         return {"CANCELLED"}
+
+
+def show_made_masks(context, op):
+    """The masks the last run made, over the camera view (False, reported, when it cannot)."""
+    cam = context.scene.camera
+    if cam is None or cam.type != "CAMERA":
+        op.report({"ERROR"}, "The scene has no camera to show the masks in; import the footage "
+                             "first.")
+        return False
+    try:
+        footage.show_masks(cam.data, context.scene.s3o.made_masks)
+    except footage.FootageError as e:
+        op.report({"ERROR"}, str(e))
+        return False
+    return True
+
+
+class S3O_OT_show_masks(bpy.types.Operator):
+    """Show the masks made from the box over the camera view, or take them away when shown:
+    the subject lighter, the rest darker, so that what to correct shows"""
+    bl_idname = "s3o.show_masks"
+    bl_label = "Show Masks"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        cam = context.scene.camera
+        if cam is not None and cam.type == "CAMERA" and footage.masks_shown(cam.data):
+            footage.hide_masks(cam.data)
+            return {"FINISHED"}
+        if not context.scene.s3o.made_masks:
+            self.report({"ERROR"}, "No masks made yet: Make Masks first.")
+            return {"CANCELLED"}
+        return {"FINISHED"} if show_made_masks(context, self) else {"CANCELLED"}
 
 
 class S3O_OT_cancel(bpy.types.Operator):
@@ -604,4 +644,4 @@ class S3O_OT_check_native(bpy.types.Operator):
 
 classes = (S3O_OT_import_footage, S3O_OT_run_phase, S3O_OT_cancel, S3O_OT_build_rig,
            S3O_OT_export_glb, S3O_OT_export_fbx, S3O_OT_check_native, S3O_OT_mark_subject,
-           S3O_OT_paint_corrections, S3O_OT_clear_corrections)
+           S3O_OT_paint_corrections, S3O_OT_clear_corrections, S3O_OT_show_masks)

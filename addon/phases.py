@@ -10,6 +10,7 @@ from . import cache, jobs
 ORDER = ("preprocess", "coarse", "fine")
 MASKS_STEP = "masks"  # made from a box when the user gives one instead of mask files
 TARGETS = ("preprocess", "coarse", "fine", "all")
+MASKS_ONLY = "masks"  # make_job's target that makes the masks from the box and nothing else
 
 # Settings the add-on shows beyond the documented keyword arguments, with the names the native
 # module may give them (passed only when the function's signature names them).
@@ -184,16 +185,20 @@ def make_job(native_mod, target, footage, masks, settings, cache_root, offered=N
 
     With a box (x0, y0, x1, y1 in original pixels, on frame box_frame, 0-based) instead of
     masks, the job's first step makes the masks from it (native `masks`, corrected by the
-    `strokes` painted over the footage, check_strokes), and the phases read those. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
+    `strokes` painted over the footage, check_strokes), and the phases read those; target
+    MASKS_ONLY makes the masks alone, to look at them. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
     when the last phase is preprocessing).
     """
+    if target == MASKS_ONLY and box is None:
+        raise InputPlanError("Making the masks needs the subject's box: choose Masks From: Box "
+                             "and Mark Subject first.")
     footage = input_path(footage)
     masks = input_path(masks) if box is None else ""
     check_inputs(footage, masks, box)
     offered = offered if offered is not None else [p for p in ("preprocess", "coarse", "fine",
                                                                "reconstruct")
                                                    if callable(getattr(native_mod, p, None))]
-    names = plan(target, offered)
+    names = [] if target == MASKS_ONLY else plan(target, offered)
     version = str(getattr(native_mod, "__version__", "?"))
     steps, bundle_dir = [], None
     masks_key = None

@@ -42,6 +42,9 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Strokes", default="[]", options={"HIDDEN"},
         description="Corrections of the masks made from the box, painted by Paint Corrections "
                     "(JSON: frame, points and radius in footage pixels, subject or background)")
+    made_masks: StringProperty(
+        name="Made Masks", subtype="DIR_PATH", options={"HIDDEN"},
+        description="The folder of the masks the last run made from the box (Show Masks)")
     stroke_radius: FloatProperty(
         name="Brush Radius", default=6.0, min=0.5, max=200.0, precision=1,
         description="Radius in footage pixels of the brush Paint Corrections paints with")

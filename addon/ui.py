@@ -2,7 +2,7 @@
 import bpy
 
 from . import box as box_mod
-from . import jobs, native, phases, props
+from . import footage, jobs, native, phases, props
 from .operators import PHASE_ITEMS, STATE, cache_root
 
 
@@ -40,6 +40,15 @@ class S3O_PT_footage(_Panel, bpy.types.Panel):
                 col.label(text=f"Frame {s.box_frame}: ({s.box[0]:.0f}, {s.box[1]:.0f}) to "
                                f"({s.box[2]:.0f}, {s.box[3]:.0f})", icon="OBJECT_HIDDEN")
                 row = col.row(align=True)
+                op = row.operator("s3o.run_phase", text="Make Masks", icon="PLAY")
+                op.phase = phases.MASKS_ONLY
+                cam = context.scene.camera
+                shown = cam is not None and cam.type == "CAMERA" and footage.masks_shown(cam.data)
+                sub = row.row(align=True)
+                sub.enabled = bool(s.made_masks)
+                sub.operator("s3o.show_masks", text="Hide Masks" if shown else "Show Masks",
+                             icon="HIDE_ON" if shown else "HIDE_OFF")
+                row = col.row(align=True)
                 row.operator("s3o.paint_corrections", icon="BRUSH_DATA")
                 row.prop(s, "stroke_radius", text="Radius")
                 strokes = s.strokes_list()
@@ -76,6 +85,8 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         col.prop(s, "threads")
         grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
         for ident, label, _ in PHASE_ITEMS:
+            if ident == phases.MASKS_ONLY:
+                continue  # in the footage panel, beside the box
             cell = grid.row()
             try:
                 phases.plan(ident, st.phases)

@@ -462,6 +462,7 @@ class RecordingLayout:
             elif name == "operator":
                 self.log.append(("operator", args[0] if args else kw.get("operator", ""), child))
                 child.__dict__["parent"] = self
+                child.__dict__["button_text"] = kw.get("text")
             return child
         return call
 
@@ -479,6 +480,11 @@ class RecordingLayout:
 
     def text(self):
         return "\n".join(e[1] for e in self.log if e[0] == "label")
+
+    def button_texts(self, idname):
+        """The text= of an operator's buttons (None where the button shows its label)."""
+        return [e[2].__dict__.get("button_text") for e in self.log
+                if e[0] == "operator" and e[1] == idname]
 
     def buttons(self, idname):
         """[(properties set on the button, enabled)] for an operator's buttons."""

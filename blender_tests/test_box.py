@@ -160,6 +160,37 @@ def body(c):
     c.check(job4.snapshot()["state"] == "done" and calls["masks"]["strokes"] == fix,
             f"the strokes reach the native call: {calls.get('masks')}")
     bpy.ops.s3o.clear_corrections()
+
+    # 3c. Make Masks: the masks alone, then shown in front of the camera view to check them
+    #     (the footage stays behind); Show Masks takes them away and brings them back.
+    fake.CALLS.clear()
+    r = bpy.ops.s3o.run_phase(phase="masks")
+    calls = dict(fake.CALLS)
+    c.check(r == {"FINISHED"} and list(calls) == ["masks"] and s.made_masks == calls["masks"]["out"]
+            and len(os.listdir(s.made_masks)) == 6,
+            f"Make Masks makes the masks and nothing else: {r} {list(calls)} {s.made_masks}")
+    cam = bpy.context.scene.camera.data
+    shown = [b for b in cam.background_images if b.clip is not None and b.clip.name.startswith("S3O masks")]
+    behind = [b for b in cam.background_images if b.display_depth == "BACK" and b.clip is not None]
+    c.check(len(shown) == 1 and shown[0].display_depth == "FRONT" and abs(shown[0].alpha - 0.5) < 1e-6
+            and os.path.dirname(bpy.path.abspath(shown[0].clip.filepath)) == s.made_masks
+            and behind and s3o.footage.masks_shown(cam),
+            f"and shows them in front of the footage: {[(b.clip.name, b.display_depth) for b in cam.background_images]}")
+    text = common.draw_panel(s3o.ui.S3O_PT_footage, bpy.context)
+    c.check(text.button_texts("s3o.show_masks") == ["Hide Masks"] and
+            text.buttons("s3o.show_masks")[0][1] and
+            {"phase": "masks"} in [b[0] for b in text.buttons("s3o.run_phase")],
+            f"the panel offers to make them again and to hide them: {text.button_texts('s3o.show_masks')}")
+    bpy.ops.s3o.show_masks()
+    c.check(not s3o.footage.masks_shown(cam) and behind[0].clip is not None and
+            not any(m.name.startswith("S3O masks") for m in bpy.data.movieclips),
+            "Show Masks again takes them away, and their clip, and keeps the footage")
+    bpy.ops.s3o.show_masks()
+    c.check(s3o.footage.masks_shown(cam), "and once more brings them back")
+    bpy.ops.s3o.show_masks()
+    job5, _ = s3o.operators.make_job(bpy.context, "masks")
+    job5.run()
+    c.check(job5.snapshot()["from_cache"] == ["masks"], "made masks come from the cache the next time")
     s.mask_source = "FILES"
     s.masks = ""
     try:
@@ -167,6 +198,11 @@ def body(c):
         c.check(False, "without masks or a box nothing runs")
     except s3o.phases.PlanError as e:
         c.check("masks" in str(e) and "box" in str(e), f"no masks and no box: {e}")
+    try:
+        s3o.operators.make_job(bpy.context, "masks")
+        c.check(False, "without a box no masks are made")
+    except s3o.phases.PlanError as e:
+        c.check("Mark Subject" in str(e), f"Make Masks without a box: {e}")
 
     # 4. batch.py's --box reaches the same path (argument checks only; test_batch runs clips).
     sys.path.insert(0, os.path.join(common.REPO, "scripts"))
