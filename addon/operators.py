@@ -488,7 +488,7 @@ def show_made_masks(context, op):
 
 class S3O_OT_show_masks(bpy.types.Operator):
     """Show the masks made from the box over the camera view, or take them away when shown:
-    the subject lighter, the rest darker, so that what to correct shows"""
+    the mask as a veil of white over the footage, so that what to correct shows"""
     bl_idname = "s3o.show_masks"
     bl_label = "Show Masks"
     bl_options = {"REGISTER", "UNDO"}
