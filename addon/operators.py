@@ -123,7 +123,55 @@ def camera_frame_rect(context, region, rv3d):
     return box_mod.frame_rect([location_3d_to_region_2d(region, rv3d, c) for c in corners])
 
 
-class S3O_OT_mark_subject(bpy.types.Operator):
+def current_footage_frame(context):
+    """The footage frame (0-based) the scene shows now."""
+    return max(context.scene.frame_current - context.scene.frame_start, 0)
+
+
+class _CameraViewModal:
+    """What Mark Subject and Paint Corrections share: a modal drag over the camera view of a
+    3D view, drawn in its region as it goes. Subclasses give _draw(context)."""
+
+    _handle = None
+
+    def _begin_modal(self, context, doing, status):
+        """Enters the modal ({"RUNNING_MODAL"}), or reports why it cannot ({"CANCELLED"})."""
+        if context.area is None or context.area.type != "VIEW_3D":
+            self.report({"ERROR"}, f"{doing} in a 3D view looking through the camera.")
+            return {"CANCELLED"}
+        self._region = next((r for r in context.area.regions if r.type == "WINDOW"), None)
+        if not self._measure(context):
+            return {"CANCELLED"}
+        self._handle = bpy.types.SpaceView3D.draw_handler_add(self._draw, (context,), "WINDOW",
+                                                              "POST_PIXEL")
+        context.window_manager.modal_handler_add(self)
+        context.workspace.status_text_set(status)
+        return {"RUNNING_MODAL"}
+
+    def _measure(self, context):
+        """The camera frame's rect in the region (False, reported, when it is not in view).
+        Measured again as a drag starts: the view's matrices are those of its last redraw,
+        which a frame change since invoke may not have had."""
+        try:
+            self._rect = camera_frame_rect(context, self._region,
+                                           context.area.spaces.active.region_3d)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return False
+        return True
+
+    def _mouse(self, event):
+        return (event.mouse_x - self._region.x, event.mouse_y - self._region.y)
+
+    def _end_modal(self, context):
+        if self._handle is not None:
+            bpy.types.SpaceView3D.draw_handler_remove(self._handle, "WINDOW")
+            self._handle = None
+        context.workspace.status_text_set(None)
+        context.area.tag_redraw()
+
+
+class S3O_OT_mark_subject(_CameraViewModal, bpy.types.Operator):
     """Drag a rectangle around the subject over the camera view, on the current frame; the
     masks are then made from it (right-click or Esc cancels)"""
     bl_idname = "s3o.mark_subject"
@@ -134,8 +182,6 @@ class S3O_OT_mark_subject(bpy.types.Operator):
                              description="x0, y0, x1, y1 in footage pixels (set by dragging)")
     frame: IntProperty(name="Frame", default=-1, min=-1,
                        description="Footage frame (0-based) of the box; -1: the current one")
-
-    _handle = None
 
     def execute(self, context):
         s = context.scene.s3o
@@ -155,24 +201,9 @@ class S3O_OT_mark_subject(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
-        if context.area is None or context.area.type != "VIEW_3D":
-            self.report({"ERROR"}, "Mark the subject in a 3D view looking through the camera.")
-            return {"CANCELLED"}
-        region = next((r for r in context.area.regions if r.type == "WINDOW"), None)
-        try:
-            self._rect = camera_frame_rect(context, region, context.area.spaces.active.region_3d)
-        except ValueError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self._region, self._start, self._end = region, None, None
-        self._handle = bpy.types.SpaceView3D.draw_handler_add(self._draw, (), "WINDOW",
-                                                              "POST_PIXEL")
-        context.window_manager.modal_handler_add(self)
-        context.workspace.status_text_set("Drag a rectangle around the subject; Esc cancels.")
-        return {"RUNNING_MODAL"}
-
-    def _mouse(self, event):
-        return (event.mouse_x - self._region.x, event.mouse_y - self._region.y)
+        self._start, self._end = None, None
+        return self._begin_modal(context, "Mark the subject",
+                                 "Drag a rectangle around the subject; Esc cancels.")
 
     def modal(self, context, event):
         context.area.tag_redraw()
@@ -180,14 +211,8 @@ class S3O_OT_mark_subject(bpy.types.Operator):
             self._end_modal(context)
             return {"CANCELLED"}
         if event.type == "LEFTMOUSE" and event.value == "PRESS":
-            # The view's matrices are those of its last redraw: measure the camera frame now,
-            # not at invoke, when a frame change may not have been drawn yet.
-            try:
-                self._rect = camera_frame_rect(context, self._region,
-                                               context.area.spaces.active.region_3d)
-            except ValueError as e:
+            if not self._measure(context):
                 self._end_modal(context)
-                self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
             self._start = self._end = self._mouse(event)
         elif event.type == "MOUSEMOVE" and self._start is not None:
@@ -204,14 +229,7 @@ class S3O_OT_mark_subject(bpy.types.Operator):
             return self.execute(context)
         return {"RUNNING_MODAL"}
 
-    def _end_modal(self, context):
-        if self._handle is not None:
-            bpy.types.SpaceView3D.draw_handler_remove(self._handle, "WINDOW")
-            self._handle = None
-        context.workspace.status_text_set(None)
-        context.area.tag_redraw()
-
-    def _draw(self):
+    def _draw(self, context):
         if self._start is None or self._end is None:
             return
         import gpu
@@ -225,12 +243,7 @@ class S3O_OT_mark_subject(bpy.types.Operator):
         batch.draw(shader)
 
 
-def current_footage_frame(context):
-    """The footage frame (0-based) the scene shows now."""
-    return max(context.scene.frame_current - context.scene.frame_start, 0)
-
-
-class S3O_OT_paint_corrections(bpy.types.Operator):
+class S3O_OT_paint_corrections(_CameraViewModal, bpy.types.Operator):
     """Paint over the camera view where the masks made from the box are wrong, on any frame:
     drag to mark subject, Ctrl-drag to mark background; Enter keeps the strokes, Esc drops
     the ones painted now. The masks are made again with them"""
@@ -241,8 +254,6 @@ class S3O_OT_paint_corrections(bpy.types.Operator):
     strokes: StringProperty(name="Strokes", default="",
                             description="Strokes to add (JSON, box.drag_to_stroke's form); set by "
                                         "painting")
-
-    _handle = None
 
     def execute(self, context):
         s = context.scene.s3o
@@ -264,25 +275,10 @@ class S3O_OT_paint_corrections(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
-        if context.area is None or context.area.type != "VIEW_3D":
-            self.report({"ERROR"}, "Paint corrections in a 3D view looking through the camera.")
-            return {"CANCELLED"}
-        region = next((r for r in context.area.regions if r.type == "WINDOW"), None)
-        try:
-            self._rect = camera_frame_rect(context, region, context.area.spaces.active.region_3d)
-        except ValueError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self._region, self._points, self._foreground, self._new = region, None, True, []
-        self._handle = bpy.types.SpaceView3D.draw_handler_add(self._draw, (context,), "WINDOW",
-                                                              "POST_PIXEL")
-        context.window_manager.modal_handler_add(self)
-        context.workspace.status_text_set("Drag: subject; Ctrl-drag: background; Enter keeps the "
-                                          "strokes, Esc drops them.")
-        return {"RUNNING_MODAL"}
-
-    def _mouse(self, event):
-        return (event.mouse_x - self._region.x, event.mouse_y - self._region.y)
+        self._points, self._foreground, self._new = None, True, []
+        return self._begin_modal(context, "Paint corrections",
+                                 "Drag: subject; Ctrl-drag: background; Enter keeps the strokes, "
+                                 "Esc drops them.")
 
     def _radius_region(self, context):
         left, _, right, _ = self._rect
@@ -300,12 +296,8 @@ class S3O_OT_paint_corrections(bpy.types.Operator):
             self.strokes = json.dumps(self._new)
             return self.execute(context)
         if event.type == "LEFTMOUSE" and event.value == "PRESS":
-            try:  # the view's matrices are those of its last redraw (see Mark Subject)
-                self._rect = camera_frame_rect(context, self._region,
-                                               context.area.spaces.active.region_3d)
-            except ValueError as e:
+            if not self._measure(context):
                 self._end_modal(context)
-                self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
             self._points, self._foreground = [self._mouse(event)], not event.ctrl
         elif event.type == "MOUSEMOVE" and self._points is not None:
@@ -319,13 +311,6 @@ class S3O_OT_paint_corrections(bpy.types.Operator):
                 self.report({"WARNING"}, str(e))
             self._points = None
         return {"RUNNING_MODAL"}
-
-    def _end_modal(self, context):
-        if self._handle is not None:
-            bpy.types.SpaceView3D.draw_handler_remove(self._handle, "WINDOW")
-            self._handle = None
-        context.workspace.status_text_set(None)
-        context.area.tag_redraw()
 
     def _draw(self, context):
         import gpu
