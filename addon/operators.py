@@ -243,10 +243,14 @@ class S3O_OT_mark_subject(_CameraViewModal, bpy.types.Operator):
         batch.draw(shader)
 
 
+FRAME_KEYS = {"LEFT_ARROW", "RIGHT_ARROW", "UP_ARROW", "DOWN_ARROW"}
+
+
 class S3O_OT_paint_corrections(_CameraViewModal, bpy.types.Operator):
-    """Paint over the camera view where the masks made from the box are wrong, on any frame:
-    drag to mark subject, Ctrl-drag to mark background; Enter keeps the strokes, Esc drops
-    the ones painted now. The masks are made again with them"""
+    """Paint over the camera view where the masks made from the box are wrong, on any frame
+    (the arrow keys change frames while painting): drag to mark subject, Ctrl-drag to mark
+    background; Enter keeps the strokes, Esc drops the ones painted now. The masks are made
+    again with them"""
     bl_idname = "s3o.paint_corrections"
     bl_label = "Paint Corrections"
     bl_options = {"REGISTER", "UNDO"}
@@ -277,8 +281,8 @@ class S3O_OT_paint_corrections(_CameraViewModal, bpy.types.Operator):
     def invoke(self, context, event):
         self._points, self._foreground, self._new = None, True, []
         return self._begin_modal(context, "Paint corrections",
-                                 "Drag: subject; Ctrl-drag: background; Enter keeps the strokes, "
-                                 "Esc drops them.")
+                                 "Drag: subject; Ctrl-drag: background; arrow keys: another "
+                                 "frame; Enter keeps the strokes, Esc drops them.")
 
     def _radius_region(self, context):
         left, _, right, _ = self._rect
@@ -310,6 +314,8 @@ class S3O_OT_paint_corrections(_CameraViewModal, bpy.types.Operator):
             except ValueError as e:
                 self.report({"WARNING"}, str(e))
             self._points = None
+        elif event.type in FRAME_KEYS and self._points is None:
+            return {"PASS_THROUGH"}  # to the frame change; the camera view stays as it is
         return {"RUNNING_MODAL"}
 
     def _draw(self, context):

@@ -8,7 +8,8 @@ skips when xvfb-run is missing). In the window:
   drawing; an Esc pressed in the window cancels the worker; a second run finishes;
 - Build Rig is one undo step: undo removes the rig, redo brings it back;
 - Mark Subject turns a drag into the box, and Paint Corrections a Ctrl-drag into a background
-  stroke, both in footage pixels;
+  stroke and, after an arrow key, a click into a subject dot on the next frame, all in
+  footage pixels;
 - screenshots of the panel (during and after a run) and of the rig over the footage are saved
   in blender_tests/output/ for a person to look at (panel_running.png, panel.png, rig.png,
   window.png).
@@ -319,6 +320,14 @@ def scenario():
         yield 0.1
     win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=points[-1][0], y=points[-1][1], ctrl=True)
     yield 0.1
+    # The next frame (the arrow key reaches the frame change while painting), and a subject
+    # dot there.
+    win.event_simulate(type="RIGHT_ARROW", value="PRESS", x=points[-1][0], y=points[-1][1])
+    win.event_simulate(type="RIGHT_ARROW", value="RELEASE", x=points[-1][0], y=points[-1][1])
+    yield 0.2
+    win.event_simulate(type="LEFTMOUSE", value="PRESS", x=points[1][0], y=points[1][1])
+    win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=points[1][0], y=points[1][1])
+    yield 0.1
     win.event_simulate(type="RET", value="PRESS", x=points[-1][0], y=points[-1][1])
     win.event_simulate(type="RET", value="RELEASE", x=points[-1][0], y=points[-1][1])
     for _ in range(20):
@@ -327,7 +336,7 @@ def scenario():
             break
     s = bpy.context.scene.s3o
     strokes = s.strokes_list()
-    ok = len(strokes) == 1
+    ok = len(strokes) == 2
     st = strokes[0] if ok else {}
     ends = (st.get("points") or [[0, 0]])[0], (st.get("points") or [[0, 0]])[-1]
     c.check(ok and st["foreground"] is False and st["frame"] == 5 - bpy.context.scene.frame_start
@@ -335,6 +344,11 @@ def scenario():
             and abs(st["radius"] - 8.0) < 0.05,
             f"the Ctrl-drag is a background stroke in footage pixels: {strokes} (wanted {want[0]} to "
             f"{want[-1]}, radius 8)")
+    dot = strokes[1] if ok else {}
+    c.check(ok and dot["foreground"] is True and dot["frame"] == st["frame"] + 1 and
+            len(dot["points"]) == 1 and
+            all(abs(g - w) <= 1.5 * px for g, w in zip(dot["points"][0], want[1])),
+            f"and a click on the next frame, after the arrow key, a subject dot there: {strokes}")
     common.rmtree(tmp)
 
 
