@@ -326,15 +326,27 @@ class S3O_OT_paint_corrections(_CameraViewModal, bpy.types.Operator):
                  for st in context.scene.s3o.strokes_list() + self._new if st["frame"] == frame]
         if self._points:
             lines.append((self._points, self._radius_region(context), self._foreground))
-        shader = gpu.shader.from_builtin("2D_UNIFORM_COLOR")
+        # The polyline shader draws wide lines everywhere (the plain one's width is the
+        # driver's to honour); its name lost "3D_" in Blender 4.
+        shader = None
+        for name in ("3D_POLYLINE_UNIFORM_COLOR", "POLYLINE_UNIFORM_COLOR"):
+            try:
+                shader = gpu.shader.from_builtin(name)
+                break
+            except (ValueError, KeyError):
+                continue
+        if shader is None:
+            return
+        gpu.state.blend_set("ALPHA")
         shader.bind()
+        shader.uniform_float("viewportSize", (self._region.width, self._region.height))
         for pts, radius, fg in lines:
             if len(pts) == 1:
                 pts = [pts[0], (pts[0][0] + 1, pts[0][1])]
-            gpu.state.line_width_set(max(2 * radius, 1.0))
+            shader.uniform_float("lineWidth", max(2 * radius, 1.0))
             shader.uniform_float("color", (0.2, 0.9, 0.3, 0.6) if fg else (0.95, 0.2, 0.2, 0.6))
-            batch_for_shader(shader, "LINE_STRIP", {"pos": pts}).draw(shader)
-        gpu.state.line_width_set(1.0)
+            batch_for_shader(shader, "LINE_STRIP", {"pos": [(x, y, 0.0) for x, y in pts]}).draw(shader)
+        gpu.state.blend_set("NONE")
 
 
 class S3O_OT_clear_corrections(bpy.types.Operator):
