@@ -81,7 +81,8 @@ MASKS_CLIP = "S3O masks"  # the clip of the masks shown over the footage (show_m
 def show_masks(camera_data, folder, alpha=0.5):
     """The masks of `folder` (one image per frame) in front of the camera's view at `alpha`,
     so the subject's mask shows as a veil of white over the footage: where it strays from the
-    subject is where to paint corrections. Replaces masks shown before. FootageError when the folder holds none."""
+    subject is where to paint corrections. Replaces masks shown before. FootageError when
+    the folder holds none."""
     files = frame_files(folder) if folder and os.path.isdir(folder) else []
     if not files:
         raise FootageError(f"The mask folder {folder} holds no masks; make them first.")

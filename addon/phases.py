@@ -186,8 +186,9 @@ def make_job(native_mod, target, footage, masks, settings, cache_root, offered=N
     With a box (x0, y0, x1, y1 in original pixels, on frame box_frame, 0-based) instead of
     masks, the job's first step makes the masks from it (native `masks`, corrected by the
     `strokes` painted over the footage, check_strokes), and the phases read those; target
-    MASKS_ONLY makes the masks alone, to look at them. Returns (job, bundle_dir): bundle_dir is where the last phase writes its bundle (None
-    when the last phase is preprocessing).
+    MASKS_ONLY makes the masks alone, to look at them. Returns (job, bundle_dir): bundle_dir
+    is where the last phase writes its bundle (None when the last phase is preprocessing or
+    there is none).
     """
     if target == MASKS_ONLY and box is None:
         raise InputPlanError("Making the masks needs the subject's box: choose Masks From: Box "

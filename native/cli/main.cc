@@ -28,9 +28,9 @@
 #include "s3o/pipeline/masks_cache.h"
 #include "s3o/pipeline/phases.h"
 #include "s3o/pipeline/preprocess.h"
-#include "s3o/segmentation/strokes.h"
 #include "s3o/pipeline/report.h"
 #include "s3o/segmentation/segmentation.h"
+#include "s3o/segmentation/strokes.h"
 
 using nlohmann::json;
 

@@ -420,8 +420,9 @@ PYBIND11_MODULE(s3o_native, m) {
             "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
             "mesh_vertices, symmetry, fresh, debug_pictures, masks_from_box (the masks were\n"
             "made by masks(): every fit then uses the silhouette loss meant for made masks;\n"
-            "box= sets it; with box=, box_frame= and strokes= as masks() takes them). Returns a summary dict with\n"
-            "'bundle', 'canonical_frame', 'canonical_iou', 'bones', 'phases', ...");
+            "box= sets it; with box=, box_frame= and strokes= as masks() takes them).\n"
+            "Returns a summary dict with 'bundle', 'canonical_frame', 'canonical_iou',\n"
+            "'bones', 'phases', ...");
 
   def_phase(m, "fine", &s3o::run_fine,
             "The motion and fine-shape phase with skeleton learning (running the coarse\n"
@@ -457,8 +458,9 @@ PYBIND11_MODULE(s3o_native, m) {
       "original frames) around the subject on frame box_frame (0-based), and write them as a\n"
       "mask folder at out (%05d.png, 0/255). strokes: corrections, a list of dicts\n"
       "{'frame': N, 'points': [[x, y], ...], 'foreground': True, 'radius': 5} (original\n"
-      "pixels; foreground False marks background), obeyed on their frames and carried on. Returns a dict: masks, frames, original_size,\n"
-      "working_size, box, box_frame, area_fraction (per frame), seconds.");
+      "pixels; foreground False marks background), obeyed on their frames and carried on.\n"
+      "Returns a dict: masks, frames, original_size, working_size, box, box_frame,\n"
+      "area_fraction (per frame), seconds.");
   m.def(
       "read_bundle",
       [](const std::string& path) {

@@ -75,7 +75,8 @@ nlohmann::json strokes_to_json(const std::vector<MaskStroke>& strokes) {
   for (const auto& s : strokes) {
     nlohmann::json points = nlohmann::json::array();
     for (const auto& p : s.points) points.push_back({p.x, p.y});
-    out.push_back({{"frame", s.frame}, {"points", points}, {"foreground", s.foreground}, {"radius", s.radius}});
+    out.push_back(
+        {{"frame", s.frame}, {"points", points}, {"foreground", s.foreground}, {"radius", s.radius}});
   }
   return out;
 }
