@@ -33,6 +33,13 @@ def region_to_footage(point, rect, size):
     return u, v
 
 
+def footage_to_region(point, rect, size):
+    """A footage point (u, v) in region coordinates: region_to_footage undone."""
+    left, bottom, right, top = rect
+    width, height = size
+    return (left + point[0] * (right - left) / width, top - point[1] * (top - bottom) / height)
+
+
 def drag_to_box(start, end, rect, size):
     """The box (x0, y0, x1, y1) in footage pixels of a drag from start to end (region points),
     clipped to the frame. Raises ValueError with a sentence when it covers nothing."""
@@ -48,10 +55,9 @@ def drag_to_box(start, end, rect, size):
 
 def box_to_region(box, rect, size):
     """The corners (x0, y0, x1, y1) in region coordinates of a footage box, to draw it."""
-    left, bottom, right, top = rect
-    width, height = size
-    sx, sy = (right - left) / width, (top - bottom) / height
-    return left + box[0] * sx, top - box[3] * sy, left + box[2] * sx, top - box[1] * sy
+    x0, y0 = footage_to_region((box[0], box[3]), rect, size)
+    x1, y1 = footage_to_region((box[2], box[1]), rect, size)
+    return x0, y0, x1, y1
 
 
 def drag_to_stroke(points, rect, size, radius, frame, foreground=True):
@@ -78,11 +84,8 @@ def drag_to_stroke(points, rect, size, radius, frame, foreground=True):
 def stroke_to_region(stroke, rect, size):
     """The points [(x, y), ...] and radius in region coordinates of a footage stroke, to draw
     it."""
-    left, bottom, right, top = rect
-    width, height = size
-    sx, sy = (right - left) / width, (top - bottom) / height
-    pts = [(left + u * sx, top - v * sy) for u, v in stroke["points"]]
-    return pts, stroke.get("radius", 5.0) * sx
+    pts = [footage_to_region(p, rect, size) for p in stroke["points"]]
+    return pts, stroke.get("radius", 5.0) * (rect[2] - rect[0]) / size[0]
 
 
 def stroke_summary(strokes):

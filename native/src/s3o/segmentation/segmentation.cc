@@ -21,8 +21,8 @@
 #include "s3o/segmentation/frames.h"
 #include "s3o/segmentation/graph_cut.h"
 #include "s3o/segmentation/propagation.h"
-#include "s3o/segmentation/strokes.h"
 #include "s3o/segmentation/recovery.h"
+#include "s3o/segmentation/strokes.h"
 
 namespace s3o {
 
