@@ -123,6 +123,7 @@ struct CommonArgs {
   double texture = s3o::FineOptions::default_energy().texture;
   double limb_plane = s3o::FineOptions::default_energy().limb_plane;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
+  bool near_legs_by_image = false;
 
   s3o::SegmentationOptions segmentation_options() const {
     s3o::SegmentationOptions o = s3o::box_segmentation_options(parse_box(box), box_frame, working_size,
@@ -163,6 +164,7 @@ struct CommonArgs {
     o.coarse.canonical.frame = canonical_frame;
     o.coarse.mesh.target_vertices = mesh_vertices;
     o.coarse.lift.symmetry = !no_symmetry;
+    o.coarse.lift.near_by_image = near_legs_by_image;
     o.skeleton_update.merge_threshold = merge_threshold;
     o.fine.energy.rest_prior = rest_prior;
     o.fine.energy.texture = texture;
@@ -184,6 +186,9 @@ void add_phase_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--mesh-vertices", a.mesh_vertices, "vertices of the canonical mesh (about)")
       ->capture_default_str();
   cmd->add_flag("--no-symmetry", a.no_symmetry, "do not mirror symmetric limbs across the body");
+  cmd->add_flag("--near-legs-by-image", a.near_legs_by_image,
+                "lift the leg of each mirrored pair whose foot is lower and branch longer toward the "
+                "camera (off: the first found; docs/BENCHMARKS.md measures both)");
   cmd->add_flag("--fresh", a.fresh, "recompute phase results even when the cache holds them");
   cmd->add_flag("--no-debug", a.no_debug, "no debug pictures in the bundle");
 }

@@ -260,7 +260,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
       "learn_skeleton", "rest_prior", "texture", "limb_plane", "box", "box_frame", "strokes",
-      "masks_from_box"};
+      "masks_from_box", "near_by_image"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -277,6 +277,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.coarse.canonical.frame = get("canonical_frame", -1);
   o.coarse.mesh.target_vertices = get("mesh_vertices", 2000);
   o.coarse.lift.symmetry = get("symmetry", true);
+  o.coarse.lift.near_by_image = get("near_by_image", false);
   o.skeleton_update.merge_threshold = get("merge_threshold", o.skeleton_update.merge_threshold);
   o.fine.energy.rest_prior = get("rest_prior", 0.0);
   o.fine.energy.texture = get("texture", o.fine.energy.texture);
@@ -418,7 +419,8 @@ PYBIND11_MODULE(s3o_native, m) {
   def_phase(m, "coarse", &s3o::run_coarse,
             "The coarse phase into the bundle folder `out`. Settings as keywords: cache,\n"
             "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
-            "mesh_vertices, symmetry, fresh, debug_pictures, masks_from_box (the masks were\n"
+            "mesh_vertices, symmetry, near_by_image (lift the lower, longer leg of each mirrored\n"
+            "pair toward the camera; off by default), fresh, debug_pictures, masks_from_box (the masks were\n"
             "made by masks(): every fit then uses the silhouette loss meant for made masks;\n"
             "box= sets it; with box=, box_frame= and strokes= as masks() takes them).\n"
             "Returns a summary dict with 'bundle', 'canonical_frame', 'canonical_iou',\n"

@@ -70,11 +70,12 @@ print(json.dumps({{"epochs_run": 3, "skeleton_settled_after": 2, "stages": [{{"s
 """
 
 
-def bench_on_a_plate(tmp_path, section, document=None):
-    """scripts/bench --only SECTION on the plate clip with the stand-in CLI: (the run, the
-    document's text, the plate row of its table as column -> cell)."""
+def bench_on_a_plate(tmp_path, section, document=None, name="plate"):
+    """scripts/bench --only SECTION on the plate clip (in a folder called `name`) with the
+    stand-in CLI: (the run, the document's text, the clip's first row of its table as column ->
+    cell)."""
     offsets = [0, 4, 8, 12]
-    data = tmp_path / "plate"
+    data = tmp_path / name
     scenes.plate_data(data, offsets)
     fake = tmp_path / "s3o"
     fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
@@ -86,7 +87,7 @@ def bench_on_a_plate(tmp_path, section, document=None):
              "--out", out, "--cache", tmp_path / "cache"])
     assert r.returncode == 0, r.stdout + r.stderr
     text = out.read_text()
-    row = next(l for l in text.splitlines() if l.startswith("| plate |"))
+    row = next(l for l in text.splitlines() if l.startswith(f"| {name} |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     header = next(l for l in text.splitlines() if l.startswith("| clip |"))
     return r, text, dict(zip([c.strip() for c in header.strip("|").split("|")], cells))
@@ -162,3 +163,35 @@ def test_granularity_falls_only_when_every_step_drops():
     assert granularity.falls([18, 15, 7]) == "yes"
     assert granularity.falls([18, 18, 15]) == "no"
     assert granularity.falls([18, None, 15]) == "—"
+
+
+def test_stability_runs_each_mesh_size_and_gives_mean_and_spread(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "stability")
+    assert "<!-- bench:stability -->" in text
+    logs = sorted(p.read_text() for p in (tmp_path / "cache" / "runs").glob("stability-plate-*/reconstruct.log"))
+    assert len(logs) == 3
+    for size in ("1800", "2000", "2200"):
+        assert sum(f"--mesh-vertices {size}" in log for log in logs) == 1, size
+    assert col["masks"] == "given masks" and col["status"] == "ok"
+    assert col["PCK-T at 1800 / 2000 / 2200 vertices"] == "100.0 / 100.0 / 100.0"
+    assert col["PCK-T mean ± sd"] == "100.0 ± 0.0" and col["mIoU mean ± sd"] == "1.000 ± 0.000"
+    assert col["CD-J2J mean ± sd"] == "—"       # no true skeleton
+    assert "gap of issue 8" not in text          # only the end-to-end clips run from the box
+
+
+def test_stability_runs_the_end_to_end_clips_from_the_box_too(tmp_path):
+    _, text, _ = bench_on_a_plate(tmp_path, "stability", name="dog")
+    box_logs = list((tmp_path / "cache" / "runs").glob("stability-dog-box-*/reconstruct.log"))
+    assert len(box_logs) == 3 and all("--box " in p.read_text() for p in box_logs)
+    assert all("--masks" not in p.read_text() for p in box_logs)
+    ours = next(l for l in text.splitlines() if l.startswith("| dog | our masks (box) |"))
+    assert "100.0 / 100.0 / 100.0" in ours
+    gap = next(l for l in text.splitlines() if l.startswith("| dog |") and "0.0 / 0.0 / 0.0" in l)
+    assert gap.rstrip().endswith("| 0.0 ± 0.0 |")
+
+
+def test_stability_spread_is_the_mean_and_sample_deviation_of_what_is_there():
+    from s3o_bench.sections import stability
+    assert stability.spread([1.0, 2.0, 3.0], 1) == "2.0 ± 1.0"
+    assert stability.spread([None, 4.0], 2) == "4.00 ± 0.00"
+    assert stability.spread([None, None], 1) == "—"

@@ -161,6 +161,18 @@ def test_coarse_on_a_blob_still_gives_a_valid_bundle(cli, clip, tmp_path):
     check_bundle(tmp_path / "b")
 
 
+def test_coarse_near_legs_by_image_is_a_setting_of_the_bundle_and_the_cache(cli, clip, tmp_path):
+    frames, masks = clip
+    for flag, value in (([], False), (["--near-legs-by-image"], True)):
+        out = tmp_path / ("near" if value else "found")
+        r = run(cli, "coarse", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
+                "--out", out, *flag)
+        assert r.returncode == 0, r.stderr
+        assert json.loads((out / "reconstruction.json").read_text())["settings"]["near_legs_by_image"] is value
+    # two settings, two cache entries: the second run did not reuse the first's coarse model
+    assert len(list((tmp_path / "cache").rglob("coarse.json"))) == 2
+
+
 def test_coarse_bad_setting_is_exit_2(cli, clip, tmp_path):
     frames, masks = clip
     r = run(cli, "coarse", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",

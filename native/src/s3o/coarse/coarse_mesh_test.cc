@@ -119,29 +119,38 @@ TEST(CoarseMesh, QuadrupedMeshIsWatertightWithTheRequestedVertices) {
 
 TEST(CoarseMesh, ThinMirroredLegsStayJoinedToTheBody) {
   // Legs a tenth as thick as the trunk, mirrored off the plane of symmetry: the mesh is
-  // still one piece with every foot in it.
+  // still one piece with every foot in it, and no leg folded through itself (the
+  // remeshing's edges are about as long as these legs are thick; RemeshOptions
+  // max_fold_retries), whichever leg of a pair is lifted toward the camera.
   const cv::Size size(640, 400);
   const cv::Mat mask = testing_shapes::quadruped(size, 0, 1, 5);
   const Skeleton2D s = skeleton2d(mask);
   ASSERT_EQ(s.num_endpoints(), 6);
-  const LiftedSkeleton l = lift_skeleton(s, testing_shapes::quadruped_frame(size, 0, 1, 5), mask);
-  ASSERT_EQ(l.pairs.size(), 2u);
-  CoarseMeshOptions o;
-  o.target_vertices = 1500;
-  Eigen::MatrixXd V;
-  Eigen::MatrixXi F;
-  coarse_mesh(bone_capsules(l), o, V, F);
-  const MeshReport r = inspect_mesh(V, F);
-  EXPECT_TRUE(r.watertight_manifold()) << "components " << r.components;
-  for (const auto& [i, j] : l.symmetric_bones)
-    for (int b : {i, j}) {
-      bool has_children = false;
-      for (const auto& bone : l.skeleton.bones) has_children = has_children || bone.parent == b;
-      if (has_children) continue;
-      double nearest = 1e9;
-      for (int v = 0; v < V.rows(); ++v) nearest = std::min(nearest, (V.row(v).transpose() - l.skeleton.bones[b].tail).norm());
-      EXPECT_LT(nearest, 2 * r.mean_edge) << l.skeleton.bones[b].name;
-    }
+  for (const bool near_by_image : {false, true}) {
+    SCOPED_TRACE(near_by_image ? "near legs by the image" : "pairs as found");
+    LiftOptions lift;
+    lift.near_by_image = near_by_image;  // on, a remeshing pass folds a leg here
+    const LiftedSkeleton l = lift_skeleton(s, testing_shapes::quadruped_frame(size, 0, 1, 5), mask, lift);
+    ASSERT_EQ(l.pairs.size(), 2u);
+    CoarseMeshOptions o;
+    o.target_vertices = 1500;
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    coarse_mesh(bone_capsules(l), o, V, F);
+    const MeshReport r = inspect_mesh(V, F);
+    EXPECT_TRUE(r.watertight_manifold()) << "components " << r.components << ", self-intersecting "
+                                         << r.self_intersecting;
+    for (const auto& [i, j] : l.symmetric_bones)
+      for (int b : {i, j}) {
+        bool has_children = false;
+        for (const auto& bone : l.skeleton.bones) has_children = has_children || bone.parent == b;
+        if (has_children) continue;
+        double nearest = 1e9;
+        for (int v = 0; v < V.rows(); ++v)
+          nearest = std::min(nearest, (V.row(v).transpose() - l.skeleton.bones[b].tail).norm());
+        EXPECT_LT(nearest, 2 * r.mean_edge) << l.skeleton.bones[b].name;
+      }
+  }
 }
 
 TEST(CoarseMesh, SameInputSameMesh) {

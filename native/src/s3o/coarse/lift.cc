@@ -95,7 +95,8 @@ std::vector<Skeleton2DBranch> skeleton_branches(const Skeleton2D& skeleton, cons
       weight += w;
     }
     b.radius /= std::max(weight, 1e-12);
-    const Eigen::Vector2d d = skeleton.nodes[t].position - b.base;
+    b.tip_position = skeleton.nodes[t].position;
+    const Eigen::Vector2d d = b.tip_position - b.base;
     if (d.norm() > 1e-9) b.direction = d.normalized();
     branches.push_back(b);
   }
@@ -159,6 +160,26 @@ std::vector<SymmetricPair> find_symmetric_pairs(const std::vector<Skeleton2DBran
   return pairs;
 }
 
+int order_pairs_by_depth(const std::vector<Skeleton2DBranch>& branches, std::vector<SymmetricPair>* pairs,
+                         const LiftOptions& options) {
+  options.Check();
+  if (!options.near_by_image) return 0;
+  const int n = static_cast<int>(branches.size());
+  int reversed = 0;
+  for (SymmetricPair& p : *pairs) {
+    if (p.a < 0 || p.a >= n || p.b < 0 || p.b >= n)
+      throw Error("order_pairs_by_depth: a pair names a branch that is not one of the " + std::to_string(n));
+    const Skeleton2DBranch &a = branches[p.a], &b = branches[p.b];
+    const double lower = b.tip_position.y() - a.tip_position.y();  // image y points down
+    const double mean_length = 0.5 * (a.length + b.length);
+    if (mean_length > 0 && (lower + b.length - a.length) / mean_length > 0) {
+      std::swap(p.a, p.b);
+      ++reversed;
+    }
+  }
+  return reversed;
+}
+
 LiftedSkeleton lift_skeleton(const Skeleton2D& skeleton, const cv::Mat& frame, const cv::Mat& mask,
                              const LiftOptions& options) {
   options.Check();
@@ -173,7 +194,10 @@ LiftedSkeleton lift_skeleton(const Skeleton2D& skeleton, const cv::Mat& frame, c
   out.pixels_per_unit = P;
   const cv::Mat labels = part_labels(mask, skeleton);
   out.branches = skeleton_branches(skeleton, frame, labels);
-  if (options.symmetry) out.pairs = find_symmetric_pairs(out.branches, skeleton.body_radius, options);
+  if (options.symmetry) {
+    out.pairs = find_symmetric_pairs(out.branches, skeleton.body_radius, options);
+    order_pairs_by_depth(out.branches, &out.pairs, options);
+  }
 
   const int E = static_cast<int>(skeleton.edges.size());
   auto floor_r = [&](double pixels) { return std::max(options.min_radius, pixels / P); };
@@ -218,7 +242,8 @@ LiftedSkeleton lift_skeleton(const Skeleton2D& skeleton, const cv::Mat& frame, c
     out.origin_pixel = 0.5 * (skeleton.nodes[re.a].position + skeleton.nodes[re.b].position);
     set_camera();
 
-    // Sides: +1 (toward the camera) for the first branch of a pair, -1 for the second.
+    // Sides: +1 (toward the camera) for branch a of a pair, the nearer one
+    // (order_pairs_by_depth), -1 for branch b.
     std::vector<int> side(E, 0), branch_of(E, -1), segment_of(E, 0), pair_of(E, -1);
     for (int b = 0; b < static_cast<int>(out.branches.size()); ++b)
       for (size_t s = 0; s < out.branches[b].edges.size(); ++s) {

@@ -44,6 +44,22 @@ struct LiftOptions {
   double weight_direction = 1.0;
   double weight_colour = 0.5;
   double colour_scale = 40.0;
+  // Which branch of a pair is nearer the camera (lifted to +z, named .L). A view from a
+  // little above a subject on the ground shows the far foot higher in the image than the
+  // near one, and the far limb shorter (its top hidden behind the body, and smaller). With
+  // near_by_image the two cues, each a fraction of the pair's mean length, are added:
+  //     s = (tip_y_b - tip_y_a + length_b - length_a) / mean length
+  // (image y down), and b is the near branch when s > 0; otherwise, and with it off, a
+  // (the pair as found) is. Against the true depths of the canonical frames of the
+  // rendered clips (creature-s1, creature-s2, horse-gallop: six pairs) the sum picks the
+  // near leg of all six, the tips alone or the lengths alone five, the pair as found one.
+  // Off by default all the same: the truly near leg in front did not make the fit better
+  // everywhere (scripts/bench --only reconstruction, off -> on, 2026-12-24): creature-s1
+  // F@2% 69.5 -> 81.3, PCK-T 84.9 -> 87.6, CD-J2J 0.069 -> 0.066; creature-s2 F@2% 65.6
+  // -> 67.7, CD-J2J 0.078 -> 0.070 but PCK-T 80.3 -> 74.0; horse-gallop F@2% 49.7 ->
+  // 41.8 (over --mesh-vertices 1800, 2000, 2200: 51.2 -> 44.4 on average); dog PCK-T
+  // 78.6 -> 72.0; the other clips within a point.
+  bool near_by_image = false;
   // Focal length of the canonical frame's camera guess, working pixels; 0 = the image's
   // long side (a field of view of about 53 degrees).
   double focal = 0;
@@ -65,6 +81,7 @@ struct Skeleton2DBranch {
   double length = 0;         // pixels
   double radius = 0;         // typical (median) distance to the background along it, pixels
   Eigen::Vector2d direction = Eigen::Vector2d::Zero();  // unit, attachment to tip
+  Eigen::Vector2d tip_position = Eigen::Vector2d::Zero();  // the tip's position, pixels
   Eigen::Vector3d colour = Eigen::Vector3d::Zero();     // mean CIE Lab of its part pixels
 };
 
@@ -112,6 +129,12 @@ std::vector<Skeleton2DBranch> skeleton_branches(const Skeleton2D& skeleton,
 // most one pair. `body_radius` scales the attachment distance.
 std::vector<SymmetricPair> find_symmetric_pairs(const std::vector<Skeleton2DBranch>& branches,
                                                 double body_radius, const LiftOptions& options = {});
+
+// Orders every pair of `pairs` (indices into `branches`) so that its branch `a` is the one
+// nearer the camera by LiftOptions::near_by_image (unchanged with it off). Returns how many
+// pairs it reversed.
+int order_pairs_by_depth(const std::vector<Skeleton2DBranch>& branches, std::vector<SymmetricPair>* pairs,
+                         const LiftOptions& options = {});
 
 // Lifts the canonical frame's 2D skeleton. `frame` (CV_8UC3, may be empty: no colour)
 // and `mask` (CV_8UC1) are that frame's, at the skeleton's image size. The root is the

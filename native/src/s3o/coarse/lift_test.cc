@@ -88,6 +88,64 @@ TEST(Lift, SymmetricLegsArePaired) {
   for (const auto& b : f.skeleton.bones) EXPECT_EQ(b.head.z(), 0);
 }
 
+Skeleton2DBranch branch_with_tip(double x, double y, double length) {
+  Skeleton2DBranch b;
+  b.tip_position = Eigen::Vector2d(x, y);
+  b.length = length;
+  return b;
+}
+
+TEST(Lift, TheNearBranchOfAPairIsTheLowerAndLonger) {
+  // Image y points down: a lower tip and a longer branch both say nearer the camera.
+  std::vector<Skeleton2DBranch> branches = {branch_with_tip(100, 200, 80), branch_with_tip(130, 220, 70),
+                                            branch_with_tip(300, 210, 60), branch_with_tip(330, 205, 75),
+                                            branch_with_tip(400, 210, 80), branch_with_tip(420, 220, 60),
+                                            branch_with_tip(500, 150, 50), branch_with_tip(520, 150, 50)};
+  std::vector<SymmetricPair> pairs = {{0, 1, 0.1}, {2, 3, 0.2}, {4, 5, 0.3}, {6, 7, 0.4}};
+  LiftOptions on;
+  on.near_by_image = true;
+  EXPECT_EQ(order_pairs_by_depth(branches, &pairs, on), 2);
+  EXPECT_EQ(pairs[0].a, 1);  // 20 pixels lower, 10 shorter
+  EXPECT_EQ(pairs[0].b, 0);
+  EXPECT_EQ(pairs[1].a, 3);  // 5 higher, 15 longer
+  EXPECT_EQ(pairs[2].a, 4);  // 10 lower but 20 shorter: the other is nearer
+  EXPECT_EQ(pairs[3].a, 6);  // level and as long: as found
+  EXPECT_DOUBLE_EQ(pairs[1].dissimilarity, 0.2);
+  // Already ordered: nothing to reverse.
+  EXPECT_EQ(order_pairs_by_depth(branches, &pairs, on), 0);
+  // Off (the default): the pair's first branch stays the near one.
+  std::vector<SymmetricPair> as_found = {{0, 1, 0.1}};
+  EXPECT_EQ(order_pairs_by_depth(branches, &as_found), 0);
+  EXPECT_EQ(as_found[0].a, 0);
+  std::vector<SymmetricPair> bad = {{0, 9, 0.1}};
+  EXPECT_THROW(order_pairs_by_depth(branches, &bad, on), Error);
+}
+
+TEST(Lift, TheNearBranchIsLiftedTowardTheCamera) {
+  // Thin legs: the pairs as found have a far leg first.
+  const cv::Mat mask = testing_shapes::quadruped(kSize, 0, 1, 5);
+  const cv::Mat frame = testing_shapes::quadruped_frame(kSize, 0, 1, 5);
+  const Skeleton2D s = skeleton2d(mask);
+  LiftOptions on;
+  on.near_by_image = true;
+  const LiftedSkeleton l = lift_skeleton(s, frame, mask, on);
+  ASSERT_EQ(l.pairs.size(), 2u);
+  const LiftedSkeleton found = lift_skeleton(s, frame, mask);
+  int reversed = 0;
+  for (size_t k = 0; k < l.pairs.size(); ++k) {
+    const auto& a = l.branches[l.pairs[k].a];
+    const auto& b = l.branches[l.pairs[k].b];
+    EXPECT_GE(a.tip_position.y() - b.tip_position.y() + a.length - b.length, 0) << "pair " << k;
+    reversed += l.pairs[k].a != found.pairs[k].a;
+  }
+  EXPECT_GT(reversed, 0);  // the shape's first branches are not all the near ones
+  // The near branch's bones are the ones at +z (.L).
+  for (const auto& [i, j] : l.symmetric_bones) {
+    EXPECT_GT(l.skeleton.bones[i].head.z(), 0);
+    EXPECT_LT(l.skeleton.bones[j].head.z(), 0);
+  }
+}
+
 TEST(Lift, BonesUnitsAndCamera) {
   const Quadruped q;
   const LiftedSkeleton l = lift_skeleton(q.skeleton, q.frame, q.mask);

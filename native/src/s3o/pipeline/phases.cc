@@ -98,6 +98,7 @@ json coarse_settings(const PhaseOptions& o) {
           {"canonical_frame", o.coarse.canonical.frame},
           {"mesh_vertices", o.coarse.mesh.target_vertices},
           {"symmetry", o.coarse.lift.symmetry},
+          {"near_legs_by_image", o.coarse.lift.near_by_image},
           {"threads", p.threads},
           {"masks_from_box", o.masks_from_box},
           {"silhouette_loss", silhouette_loss_name(effective_coarse_fit(o).energy.silhouette_loss)},

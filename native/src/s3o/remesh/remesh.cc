@@ -81,6 +81,9 @@ void RemeshOptions::Check() const {
   require(std::isfinite(count_tolerance) && count_tolerance > 0 && count_tolerance < 1,
           "remesh.count_tolerance must be above 0 and below 1");
   require(max_passes >= 1 && max_passes <= 10, "remesh.max_passes must be between 1 and 10");
+  require(max_fold_retries >= 0 && max_fold_retries <= 10, "remesh.max_fold_retries must be between 0 and 10");
+  require(std::isfinite(fold_shrink) && fold_shrink > 0.1 && fold_shrink < 1,
+          "remesh.fold_shrink must be above 0.1 and below 1");
 }
 
 void remesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int target_vertices,
@@ -96,9 +99,21 @@ void remesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int target_verti
   // A closed mesh of n vertices has about 2n triangles; equilateral ones of side L have
   // area sqrt(3)/4 L^2 each.
   double L = std::sqrt(2.0 * area / (std::sqrt(3.0) * target_vertices));
+  // Edges longer than a thin part is wide can fold it through itself (a leg thinner than
+  // L). A result that intersects itself where the input did not is retried with shorter
+  // edges, and one that does not is preferred whatever its count.
+  auto folds = [](const Mesh& m) {
+    try {
+      return PMP::does_self_intersect(m);
+    } catch (const CGAL::Failure_exception&) {
+      return true;  // too degenerate to tell: not known to be clean
+    }
+  };
+  const bool input_clean = !folds(input);
   Mesh best;
   double best_error = 1e300;
-  for (int pass = 0; pass < options.max_passes; ++pass) {
+  bool best_clean = false;
+  for (int pass = 0; pass < options.max_passes + options.max_fold_retries; ++pass) {
     Mesh m = input;
     try {
       PMP::isotropic_remeshing(faces(m), L, m, PMP::parameters::number_of_iterations(options.iterations));
@@ -108,12 +123,19 @@ void remesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int target_verti
     m.collect_garbage();
     const double n = static_cast<double>(m.number_of_vertices());
     const double error = std::abs(n - target_vertices) / target_vertices;
-    if (error < best_error) {
+    const bool clean = !input_clean || !folds(m);
+    if ((clean && !best_clean) || (clean == best_clean && error < best_error)) {
       best_error = error;
+      best_clean = clean;
       best = m;
     }
-    if (error <= options.count_tolerance || n < 1) break;
-    L *= std::sqrt(n / target_vertices);
+    if (n < 1) break;
+    if (clean) {
+      if (error <= options.count_tolerance || pass + 1 >= options.max_passes) break;
+      L *= std::sqrt(n / target_vertices);
+    } else {
+      L *= options.fold_shrink;
+    }
   }
   from_mesh(best, V_out, F_out);
 }

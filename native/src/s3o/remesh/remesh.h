@@ -17,6 +17,11 @@ struct RemeshOptions {
   // count lands within this fraction of the target.
   double count_tolerance = 0.1;
   int max_passes = 3;
+  // A pass whose result intersects itself (and the input does not) is retried up to
+  // max_fold_retries more times, its edge length times fold_shrink each time: a result
+  // without a fold wins over one with, the count coming second.
+  int max_fold_retries = 3;
+  double fold_shrink = 0.85;
 
   void Check() const;  // throws InputError naming the setting at fault
 };

@@ -74,8 +74,9 @@ def masks_row(args, clip):
             fmt(float(np.mean(j[-10:])), 3), fmt(m.wall_s), status], mean
 
 
-def reconstruct(args, clip, work, source):
-    """`s3o reconstruct` from the given masks or from the box; (evaluation, wall s, status)."""
+def reconstruct(args, clip, work, source, extra=()):
+    """`s3o reconstruct ... EXTRA` from the given masks or from the box; (evaluation, wall s,
+    status)."""
     shutil.rmtree(work, ignore_errors=True)
     bundle, cache = os.path.join(work, "bundle"), os.path.join(work, "cache")
     cmd = [args.s3o, "reconstruct", "--footage", clip.footage, "--out", bundle, "--cache", cache,
@@ -84,6 +85,7 @@ def reconstruct(args, clip, work, source):
         cmd += ["--masks", clip.masks]
     else:
         cmd += ["--box", ",".join(map(str, box_of(read_masks(clip.masks)[0]))), "--box-frame", "0"]
+    cmd += list(extra)
     m = pipeline.run_measured(cmd, os.path.join(work, "reconstruct.log"), args.timeout)
     shutil.rmtree(cache, ignore_errors=True)
     if m.returncode != 0:
