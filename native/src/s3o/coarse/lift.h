@@ -50,15 +50,12 @@ struct LiftOptions {
   // near_by_image the two cues, each a fraction of the pair's mean length, are added:
   //     s = (tip_y_b - tip_y_a + length_b - length_a) / mean length
   // (image y down), and b is the near branch when s > 0; otherwise, and with it off, a
-  // (the pair as found) is. Against the true depths of the canonical frames of the
-  // rendered clips (creature-s1, creature-s2, horse-gallop: six pairs) the sum picks the
-  // near leg of all six, the tips alone or the lengths alone five, the pair as found one.
-  // Off by default all the same: the truly near leg in front did not make the fit better
-  // everywhere (scripts/bench --only reconstruction, off -> on, 2026-12-24): creature-s1
-  // F@2% 69.5 -> 81.3, PCK-T 84.9 -> 87.6, CD-J2J 0.069 -> 0.066; creature-s2 F@2% 65.6
-  // -> 67.7, CD-J2J 0.078 -> 0.070 but PCK-T 80.3 -> 74.0; horse-gallop F@2% 49.7 ->
-  // 41.8 (over --mesh-vertices 1800, 2000, 2200: 51.2 -> 44.4 on average); dog PCK-T
-  // 78.6 -> 72.0; the other clips within a point.
+  // (the pair as found) is. On the rendered clips' canonical frames, checked by hand
+  // against the true depths, the sum chose the near leg of every pair (the tips alone or
+  // the lengths alone missed one each; the pair as found was mostly wrong).
+  // Off by default all the same (--near-legs-by-image; docs/BENCHMARKS.md, reconstruction,
+  // measures both): the truly near leg in front makes creature-s1's shape much better
+  // (F@2% 69.5 -> 81.3) but horse-gallop's worse (49.7 -> 41.8) and dog's PCK-T lower.
   bool near_by_image = false;
   // Focal length of the canonical frame's camera guess, working pixels; 0 = the image's
   // long side (a field of view of about 53 degrees).
