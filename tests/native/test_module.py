@@ -192,6 +192,15 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
     assert settings["texture"] == 0 and settings["limb_plane"] == 0
 
 
+def test_near_by_image_reaches_the_lift_and_the_bundle(native, clip, tmp_path):
+    frames, masks = clip
+    for value in (False, True):
+        out = tmp_path / f"b{int(value)}"
+        native.coarse(str(frames), str(masks), str(out), near_by_image=value, cache=str(tmp_path / "cache"))
+        settings = json.loads((out / "reconstruction.json").read_text())["settings"]
+        assert settings["near_legs_by_image"] is value
+
+
 def test_masks_refuse_bad_boxes_and_write_nothing(native, clip, tmp_path):
     frames, _ = clip
     out = tmp_path / "masks"

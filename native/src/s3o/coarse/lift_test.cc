@@ -139,10 +139,22 @@ TEST(Lift, TheNearBranchIsLiftedTowardTheCamera) {
     reversed += l.pairs[k].a != found.pairs[k].a;
   }
   EXPECT_GT(reversed, 0);  // the shape's first branches are not all the near ones
-  // The near branch's bones are the ones at +z (.L).
-  for (const auto& [i, j] : l.symmetric_bones) {
-    EXPECT_GT(l.skeleton.bones[i].head.z(), 0);
-    EXPECT_LT(l.skeleton.bones[j].head.z(), 0);
+  // The near branch's bones are the ones at +z (.L): each pair's .L leaf ends on the same
+  // side (in x) of the .R leaf as branch a's tip lies of branch b's.
+  for (size_t k = 0; k < l.pairs.size(); ++k) {
+    const Bone* leaf[2] = {nullptr, nullptr};  // .L, .R
+    for (int i = 0; i < l.skeleton.size(); ++i) {
+      const Bone& bone = l.skeleton.bones[i];
+      if (bone.name.rfind("pair" + std::to_string(k) + "_", 0) != 0) continue;
+      bool has_children = false;
+      for (const auto& other : l.skeleton.bones) has_children = has_children || other.parent == i;
+      if (!has_children) leaf[bone.name.back() == 'L' ? 0 : 1] = &bone;
+    }
+    ASSERT_TRUE(leaf[0] && leaf[1]) << "pair " << k;
+    EXPECT_GT(leaf[0]->tail.z(), 0);
+    EXPECT_LT(leaf[1]->tail.z(), 0);
+    const double tips = l.branches[l.pairs[k].a].tip_position.x() - l.branches[l.pairs[k].b].tip_position.x();
+    EXPECT_GT(tips * (leaf[0]->tail.x() - leaf[1]->tail.x()), 0) << "pair " << k;
   }
 }
 

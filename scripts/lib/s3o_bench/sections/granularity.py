@@ -5,12 +5,10 @@ whether the bone count falls as t_o falls."""
 import json
 import os
 
-from s3o_eval.errors import InputError
-from s3o_eval.evaluation import evaluate
-
 from .. import clips as clipmod
 from .. import pipeline
 from ..table import fmt, markdown
+from ._variant import run_evaluated
 
 NAME = "granularity"
 TITLE = "Skeleton granularity: the merge threshold t_o on three clips, and no M-step (issue 6)"
@@ -37,15 +35,10 @@ def clip_rows(args, clip, cli):
     for label, extra in SETTINGS:
         print(f"bench: granularity: {clip.name}, {label}", flush=True)
         slug = label.split(" (")[0].replace(" ", "-")
-        run = pipeline.run_clip(clip, args.s3o, cli,
-                                os.path.join(args.cache, "runs", f"granularity-{clip.slug}-{slug}"),
-                                args.threads, args.timeout, extra=extra)
-        ev, bones, joints, status = {}, None, None, run.status
+        run, ev, status = run_evaluated(args, clip, cli,
+                                        os.path.join(args.cache, "runs", f"granularity-{clip.slug}-{slug}"), extra)
+        bones, joints = None, None
         if run.bundle:
-            try:
-                ev = evaluate(run.bundle, clip.data_dir)
-            except InputError as e:
-                status = f"bundle not evaluable: {e}"
             meta = json.load(open(os.path.join(run.bundle, "reconstruction.json")))
             bones = len(meta.get("bones", []))
             joints = len({tuple(round(x, 6) for x in b["head"]) for b in meta.get("bones", [])})

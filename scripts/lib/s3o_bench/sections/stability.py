@@ -8,13 +8,11 @@ issue 8 has a spread beside it."""
 import os
 import statistics
 
-from s3o_eval.errors import InputError
-from s3o_eval.evaluation import evaluate
-
 from .. import clips as clipmod
 from .. import pipeline
 from ..table import fmt, markdown
 from . import segmentation
+from ._variant import run_evaluated
 
 NAME = "stability"
 TITLE = "Stability: every clip at three mesh sizes, mean and standard deviation (issues 5, 6 and 8)"
@@ -34,19 +32,12 @@ def spread(values, digits):
 
 
 def given_runs(args, clip, cli):
-    """(evaluation or None, status) per mesh size, from the clip's own masks."""
+    """(evaluation, {} when there is none, and status) per mesh size, from the clip's own masks."""
     out = []
     for size in SIZES:
         print(f"bench: stability: {clip.name}, --mesh-vertices {size}", flush=True)
-        run = pipeline.run_clip(clip, args.s3o, cli,
-                                os.path.join(args.cache, "runs", f"stability-{clip.slug}-{size}"),
-                                args.threads, args.timeout, extra=["--mesh-vertices", size])
-        ev, status = None, run.status
-        if run.bundle:
-            try:
-                ev = evaluate(run.bundle, clip.data_dir)
-            except InputError as e:
-                status = f"bundle not evaluable: {e}"
+        work = os.path.join(args.cache, "runs", f"stability-{clip.slug}-{size}")
+        _, ev, status = run_evaluated(args, clip, cli, work, ["--mesh-vertices", size])
         out.append((ev, status))
     return out
 
