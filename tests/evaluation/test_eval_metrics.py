@@ -113,6 +113,22 @@ def test_a_scaled_rotated_moved_mesh_scores_100_after_the_similarity_alignment()
     assert metrics.chamfer_fscore(pred2, F2, gt, F, align=False)["F@2%"] < 10
 
 
+def test_frame_aligned_f_score_counts_the_posed_shape_without_its_placement():
+    V, F = scenes.uv_sphere(r=0.5)
+    V = V * [1.6, 1.0, 0.7]
+    gt = np.stack([V + [0, 0, 6], V @ scenes.rotation((0, 1, 0), 25).T + [0.3, 0, 6]])
+    # the right shape in each frame, but its size and place drift between the frames
+    pred = np.stack([gt[0], 1.5 * gt[1] @ scenes.rotation((1, 0, 0), 30).T + [0.5, 0.2, 0]])
+    whole = metrics.chamfer_fscore(pred, F, gt, F)
+    each = metrics.frame_aligned_fscore(pred, F, gt, F)
+    assert whole["F@2%"] < 50                          # one similarity cannot fit both frames
+    assert each["F@2%_frame_aligned"] == 100.0 and each["Chamfer_frame_aligned"] < 0.01
+    assert each["F@2%_frame_aligned_per_frame"] == [100.0, 100.0]
+    # a wrong shape stays wrong, however it is aligned
+    flat = pred * [1, 1, 0.3]
+    assert metrics.frame_aligned_fscore(flat, F, gt, F)["F@2%_frame_aligned"] < 60
+
+
 def test_skeleton_metrics():
     rng = np.random.default_rng(0)
     true = np.stack([rng.uniform(-1, 1, (10, 3)) * 3 for _ in range(3)])

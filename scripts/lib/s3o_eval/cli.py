@@ -1,4 +1,4 @@
-"""scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR]"""
+"""scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR] [--frame-aligned]"""
 import argparse
 import json
 import sys
@@ -12,7 +12,7 @@ and F@2% where there is a true mesh, CD-J2J and joint counts where there is a tr
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        raise InputError(f"{message} (usage: scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR]).")
+        raise InputError(f"{message} (usage: scripts/evaluate BUNDLE DATA_DIR [--json] [--zero] [--pictures DIR] [--frame-aligned]).")
 
 
 def _fmt(v, digits=1):
@@ -27,12 +27,16 @@ def main(argv=None):
     p.add_argument("--zero", action="store_true", help="the no-motion baseline: keypoints stay where they were")
     p.add_argument("--pictures", metavar="DIR", help="write overlays of chosen frames to DIR")
     p.add_argument("--samples", type=int, default=2000, help="surface samples per mesh and frame for Chamfer/F")
+    p.add_argument("--frame-aligned", action="store_true",
+                   help="also Chamfer and F@2%% with each frame aligned on its own: the posed shape "
+                        "without where the model stands (slower)")
     try:
         a = p.parse_args(argv)
         if a.samples < 10:
             raise InputError("--samples must be at least 10.")
         from .evaluation import evaluate
-        out = evaluate(a.bundle, a.data, zero=a.zero, pictures=a.pictures, samples=a.samples)
+        out = evaluate(a.bundle, a.data, zero=a.zero, pictures=a.pictures, samples=a.samples,
+                       frame_aligned=a.frame_aligned)
     except InputError as e:
         print(f"evaluate: {e}", file=sys.stderr)
         return 2
@@ -49,6 +53,9 @@ def main(argv=None):
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")
+        if "F@2%_frame_aligned" in out:
+            lines.append(f"  each frame aligned on its own: Chamfer {_fmt(out['Chamfer_frame_aligned'], 2)} %, "
+                         f"F@2% {_fmt(out['F@2%_frame_aligned'])} %")
         if "CD-J2J" in out:
             lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
                          f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")

@@ -10,7 +10,7 @@ from .io import load_mask, read_bundle, read_data
 from .raster import rasterize
 
 
-def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0):
+def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0, frame_aligned=False):
     """Returns the result object `scripts/evaluate --json` prints.
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
@@ -20,7 +20,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     "bones_true", and where the true bones name the legs (leg_<name>_<k>) "leg_bones" (bones of
     the predicted skeleton per true leg, metrics.leg_bones) and "leg_tip_error" (its foot tip's
     mean distance, fraction of the body length). zero: the no-motion baseline, needing no
-    bundle (its "mIoU" is that of the first frame's mask held still)."""
+    bundle (its "mIoU" is that of the first frame's mask held still). frame_aligned: also
+    "Chamfer_frame_aligned", "F@2%_frame_aligned" and its per-frame list, each frame aligned
+    on its own (metrics.frame_aligned_fscore; about one more pass of the Chamfer's time)."""
     t0 = time.monotonic()
     data = read_data(data_path)
     W, H = data.size
@@ -80,6 +82,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
         sim = r.pop("alignment")
         out.update(r)
         out["alignment_scale"] = float(sim[0])
+        if frame_aligned:
+            out.update(metrics.frame_aligned_fscore(b.posed_vertices, b.faces, gt.posed_vertices, gt.faces,
+                                                    samples=samples, seed=seed))
     if b is not None:
         out["bones"] = len(b.bones)
     if gt is not None and gt.joints is not None:

@@ -4,7 +4,7 @@
 - Silhouette IoU per frame.
 - Chamfer distance and F-score at 2% (the paper's AMA table) after the one similarity transform
   that best aligns the whole sequence; both relative to the diagonal of the true mesh's
-  bounding box.
+  bounding box. Optionally the same with each frame aligned on its own (the posed shape alone).
 - Skeleton: joint and bone counts, CD-J2J (mean distance from each true joint to the nearest
   predicted joint and back) as a fraction of the body's length, and the bones of each leg.
 """
@@ -246,6 +246,23 @@ def chamfer_fscore(pred_V, pred_F, gt_V, gt_F, samples=2000, align=True, seed=0,
             "precision@2%": 100.0 * float(np.mean(prec)), "recall@2%": 100.0 * float(np.mean(rec)),
             "Chamfer_per_frame": [100.0 * c for c in cds], "F@2%_per_frame": [100.0 * f for f in fs],
             "alignment": sim}
+
+
+def frame_aligned_fscore(pred_V, pred_F, gt_V, gt_F, samples=2000, seed=0):
+    """Chamfer and F@2% with each frame aligned on its own (a similarity per frame).
+
+    The paper's figures (chamfer_fscore) align the whole sequence once, so they also count
+    where the model stands, how large it is and how it turns from frame to frame. This one
+    counts only each frame's posed shape: a model whose legs are right but whose placement
+    drifts scores high here and low there. Shapes as chamfer_fscore. Returns
+    {"Chamfer_frame_aligned", "F@2%_frame_aligned" (means, percent), "F@2%_frame_aligned_per_frame"}."""
+    pred_V = np.asarray(pred_V, np.float64)
+    gt_V = np.asarray(gt_V, np.float64)
+    per = [chamfer_fscore(pred_V[t:t + 1], pred_F, gt_V[t:t + 1], gt_F, samples=samples, seed=seed)
+           for t in range(gt_V.shape[0])]
+    return {"Chamfer_frame_aligned": float(np.mean([r["Chamfer"] for r in per])),
+            "F@2%_frame_aligned": float(np.mean([r["F@2%"] for r in per])),
+            "F@2%_frame_aligned_per_frame": [r["F@2%"] for r in per]}
 
 
 # ---------------------------------------------------------------------------------------------
