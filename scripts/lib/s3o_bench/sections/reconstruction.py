@@ -17,7 +17,7 @@ KNOWN_PHASES = ["preprocess_s", "coarse_s", "fine_s"]
 
 def _evaluate(bundle, data, zero=False):
     try:
-        return evaluate(bundle, data, zero=zero), None
+        return evaluate(bundle, data, zero=zero, frame_aligned=not zero), None
     except InputError as e:
         return None, str(e)
 
@@ -47,7 +47,7 @@ def run(args):
     phase_keys.sort(key=lambda k: (KNOWN_PHASES.index(k) if k in KNOWN_PHASES else len(KNOWN_PHASES), k))
     header = (["clip", "frames", "status"] + [k.replace("_s", " s") for k in phase_keys] +
               ["total s", "peak MB", "mIoU", "PCK-T", "no motion", "paper S3O PCK-T", "Chamfer %diag", "F@2%",
-               "bones (true)", "CD-J2J", "legs ≥2 bones", "epochs (settled)"])
+               "F@2% each frame", "bones (true)", "CD-J2J", "legs ≥2 bones", "epochs (settled)"])
     for clip, run, base, ev, status in results:
         ev = ev or {}
         base = base or {}
@@ -67,7 +67,7 @@ def run(args):
                     + [fmt(run.wall_s if run and run.steps else None), fmt(run.peak_mb if run and run.steps else None, 0),
                        fmt(ev.get("mIoU"), 3), fmt(ev.get("PCK-T")), fmt(base.get("PCK-T")),
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
-                       bones, fmt(ev.get("CD-J2J"), 3), legs, epochs])
+                       fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3), legs, epochs])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
@@ -82,7 +82,9 @@ def run(args):
 - Chamfer and F@2%: against the true meshes of rendered clips after the one similarity
   transform that best aligns the whole sequence, relative to the true bounding-box diagonal
   (percent). The paper's AMA figures are in centimetres on humans, so they are not comparable
-  number for number. CD-J2J: mean true-joint to nearest predicted joint and back, halved, over
+  number for number. F@2% each frame: the same with each frame aligned on its own
+  (`scripts/evaluate --frame-aligned`), the posed shape apart from where the model stands and
+  how large it is. CD-J2J: mean true-joint to nearest predicted joint and back, halved, over
   the body length; bones: predicted (true). legs ≥2 bones: of the true legs, how many the
   learned skeleton gives at least two bones (in brackets, each leg's count: the predicted leaf
   nearest its foot tip and its ancestors up to the first branch; `metrics.leg_bones`).
