@@ -122,6 +122,7 @@ struct CommonArgs {
   double merge_threshold = s3o::SkeletonUpdateOptions().merge_threshold, rest_prior = 0;
   double texture = s3o::FineOptions::default_energy().texture;
   double limb_plane = s3o::FineOptions::default_energy().limb_plane;
+  double midline_plane = s3o::FineOptions::default_energy().midline_plane;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
   bool near_legs_by_image = false;
 
@@ -169,6 +170,7 @@ struct CommonArgs {
     o.fine.energy.rest_prior = rest_prior;
     o.fine.energy.texture = texture;
     o.fine.energy.limb_plane = limb_plane;
+    o.fine.energy.midline_plane = midline_plane;
     o.learn_skeleton = !no_skeleton_update;
     o.masks_from_box = !box.empty();
     if (epochs >= 0) o.fine.epochs = epochs;
@@ -209,6 +211,11 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--limb-plane", a.limb_plane,
                   "hold the mirrored limbs' joints to bending in the body's plane of symmetry in "
                   "the joint solve (pixels per radian of rotation out of it; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--midline-plane", a.midline_plane,
+                  "the same for the bones without a mirror (spine, neck, head, tail): pixels per "
+                  "radian of rotation out of the body's plane of symmetry; 0 = off (docs/BENCHMARKS.md "
+                  "measures 15)")
       ->capture_default_str();
   cmd->add_option("--epochs", a.epochs, "most E-steps of the joint solve, fewer when the skeleton settles (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,

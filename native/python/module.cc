@@ -259,7 +259,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
-      "learn_skeleton", "rest_prior", "texture", "limb_plane", "box", "box_frame", "strokes",
+      "learn_skeleton", "rest_prior", "texture", "limb_plane", "midline_plane", "box", "box_frame", "strokes",
       "masks_from_box", "near_by_image"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
@@ -282,6 +282,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.fine.energy.rest_prior = get("rest_prior", 0.0);
   o.fine.energy.texture = get("texture", o.fine.energy.texture);
   o.fine.energy.limb_plane = get("limb_plane", o.fine.energy.limb_plane);
+  o.fine.energy.midline_plane = get("midline_plane", o.fine.energy.midline_plane);
   o.learn_skeleton = get("learn_skeleton", true);
   if (get("epochs", -1) >= 0) o.fine.epochs = get("epochs", -1);
   o.reuse_cache = !get("fresh", false);
@@ -431,7 +432,8 @@ PYBIND11_MODULE(s3o_native, m) {
             "phase first unless cached). Settings as coarse() plus merge_threshold (t_o),\n"
             "epochs, learn_skeleton, rest_prior (0 = off), texture (the vertex colours'\n"
             "weight in the joint solve; 0 = off), limb_plane (the mirrored limbs' bending out\n"
-            "of the body's plane of symmetry, pixels per radian; 0 = off).");
+            "of the body's plane of symmetry, pixels per radian; 0 = off), midline_plane (the\n"
+            "same for the bones without a mirror; 0 = off).");
   def_phase(m, "reconstruct", &s3o::run_reconstruct,
             "All phases, footage to bundle; the same settings as fine().");
 

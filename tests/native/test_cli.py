@@ -256,12 +256,13 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     # plane 15.
     assert meta["settings"]["texture"] == 10 and meta["settings"]["limb_plane"] == 15
     assert meta["settings"]["merge_threshold"] == 0.95
+    assert meta["settings"]["midline_plane"] == 0    # off by default, and set by its flag below
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0)
+            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0, "--midline-plane", 15)
     assert r.returncode == 0, r.stderr
     plain = json.loads((tmp_path / "plain" / "reconstruction.json").read_text())["settings"]
-    assert plain["texture"] == 0 and plain["limb_plane"] == 0
-    for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane")):
+    assert plain["texture"] == 0 and plain["limb_plane"] == 0 and plain["midline_plane"] == 15
+    for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane"), ("--midline-plane", "midline_plane")):
         r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
                 "--out", tmp_path / "neg", flag, -1)
         expect_clear_error(r, name)

@@ -178,6 +178,7 @@ void EnergyOptions::Check() const {
   nonneg(bone_velocity, "bone_velocity");
   nonneg(rest_prior, "rest_prior");
   nonneg(limb_plane, "limb_plane");
+  nonneg(midline_plane, "midline_plane");
   nonneg(focal_prior, "focal_prior");
   require(rigidity_lambda > 0 && std::isfinite(rigidity_lambda), "rigidity_lambda must be positive");
   require(symmetry_max_distance > 0 && symmetry_max_distance <= 1,
@@ -486,6 +487,16 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
     for (const auto& pair : state.symmetric_bones)
       for (int bone : pair)
         if (bone > 0 && bone < B) limb_bones.push_back(bone);
+  // The midline-plane prior holds the others but the root: the bones without a mirror.
+  std::vector<int> midline_bones;
+  if (options.midline_plane > 0) {
+    std::vector<uint8_t> paired(B, 0);
+    for (const auto& pair : state.symmetric_bones)
+      for (int bone : pair)
+        if (bone >= 0 && bone < B) paired[bone] = 1;
+    for (int bone = 1; bone < B; ++bone)
+      if (!paired[bone]) midline_bones.push_back(bone);
+  }
 
   // Temporal smoothness of the motion, and the priors on the bones' rotations.
   if (request.smoothness) {
@@ -511,6 +522,9 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
       if (bones_move(t))
         for (int bone : limb_bones)
           make_rotation_plane_residual(state.poses[t].rotation_block(bone), options.limb_plane).add_to(&problem);
+      if (bones_move(t))
+        for (int bone : midline_bones)
+          make_rotation_plane_residual(state.poses[t].rotation_block(bone), options.midline_plane).add_to(&problem);
       if (has_next && options.bone_velocity > 0 && (bones_move(t) || bones_move(t + 1)))
         for (int bone = 1; bone < B; ++bone)
           make_motion_smoothness_residual(MotionBlock::kRotation, state.poses[t].rotation_block(bone),

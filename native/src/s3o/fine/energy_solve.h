@@ -169,6 +169,12 @@ struct EnergyOptions {
   // docs/BENCHMARKS.md's no-limb-plane section); the tracking's stays 0: there, where a
   // frame is fitted alone from its neighbour, it cost the fit (issue 6's note of 2026-12-18).
   double limb_plane = 0.0;
+  // The midline-plane prior: the same for the bones on the plane of symmetry, the ones
+  // without a mirror (spine, neck, head, tail; not the root). Off by default: at 15 it
+  // improves horse-gallop's shape (F@2% 49.7 -> 64.8) but costs most clips' keypoints, a
+  // dancer's and a dog's spine and head turning out of the plane (docs/BENCHMARKS.md,
+  // midline-plane section). Joint solve only, as limb_plane.
+  double midline_plane = 0.0;
   double focal_prior = 100.0;       // residual weight * relative focal change
   LossOptions silhouette_loss{"huber", 8.0};
   LossOptions flow_loss{"cauchy", 2.0};

@@ -169,6 +169,43 @@ TEST(FineEnergySolve, TheLimbPlanePriorHoldsALegToBendingInThePlane) {
   EXPECT_THROW(bad.Check(), InputError);
 }
 
+// The bones without a mirror (here the head's and the tail's) are held the same way by the
+// midline-plane prior, and only they: it adds one block per such bone and moving frame.
+TEST(FineEnergySolve, TheMidlinePlanePriorHoldsTheBonesWithoutAMirror) {
+  const ArticulatedModel truth = quadruped_model(1);
+  const Observations obs = make_observations(render_footage(truth), Flow{});
+  const FitState start = make_fit_state(truth);
+  std::vector<uint8_t> paired(start.skeleton.size(), 0);
+  for (const auto& pair : start.symmetric_bones)
+    for (int bone : pair) paired[bone] = 1;
+  std::vector<int> midline;
+  for (int b = 1; b < start.skeleton.size(); ++b)
+    if (!paired[b]) midline.push_back(b);
+  ASSERT_FALSE(midline.empty());
+  auto twist = [&](int bone, double weight, int* blocks) {
+    EnergyOptions e;
+    e.midline_plane = weight;
+    return testing::solved_twist(start, obs, e, bone, 0.4, blocks);
+  };
+  int blocks_without = 0, blocks_with = 0;
+  const double without = twist(midline[0], 0, &blocks_without), with = twist(midline[0], 20, &blocks_with);
+  EXPECT_GT(without, 0.1) << "the silhouette alone should see little of a twist";
+  EXPECT_LT(with, 0.25 * without) << without;
+  EXPECT_EQ(blocks_with - blocks_without, static_cast<int>(midline.size()));
+  // Every bone mirrored: nothing left for it to hold.
+  FitState all_paired = start;
+  for (size_t i = 0; i < midline.size(); ++i) all_paired.symmetric_bones.push_back({midline[i], midline[i]});
+  EnergyOptions e;
+  e.midline_plane = 20;
+  int blocks_all_paired = 0;
+  testing::solved_twist(all_paired, obs, e, midline[0], 0.4, &blocks_all_paired);
+  EXPECT_EQ(blocks_all_paired, blocks_without);
+  EXPECT_EQ(FineOptions::default_energy().midline_plane, 0);
+  EnergyOptions bad;
+  bad.midline_plane = -1;
+  EXPECT_THROW(bad.Check(), InputError);
+}
+
 TEST(FineEnergySolve, UnusableFramesAndEmptyRequests) {
   const ArticulatedModel truth = quadruped_model(2);
   Footage footage = render_footage(truth);

@@ -115,6 +115,7 @@ json phase_settings(const PhaseOptions& o) {
   s["rest_prior"] = o.fine.energy.rest_prior;
   s["texture"] = o.fine.energy.texture;
   s["limb_plane"] = o.fine.energy.limb_plane;
+  s["midline_plane"] = o.fine.energy.midline_plane;
   s["upsample_epoch"] = o.upsample_epoch;
   return s;
 }
