@@ -481,22 +481,19 @@ SolveReport solve_energy(FitState& state, const Observations& obs, const EnergyO
     }
   }
 
-  // The bones the limb-plane prior holds: both bones of every mirrored pair.
-  std::vector<int> limb_bones;
-  if (options.limb_plane > 0)
-    for (const auto& pair : state.symmetric_bones)
-      for (int bone : pair)
-        if (bone > 0 && bone < B) limb_bones.push_back(bone);
-  // The midline-plane prior holds the others but the root: the bones without a mirror.
-  std::vector<int> midline_bones;
-  if (options.midline_plane > 0) {
-    std::vector<uint8_t> paired(B, 0);
-    for (const auto& pair : state.symmetric_bones)
-      for (int bone : pair)
-        if (bone >= 0 && bone < B) paired[bone] = 1;
+  // The bones the plane priors hold: the limb-plane prior both bones of every mirrored
+  // pair, the midline-plane prior the others but the root (the bones without a mirror).
+  std::vector<int> limb_bones, midline_bones;
+  std::vector<uint8_t> paired(B, 0);
+  for (const auto& pair : state.symmetric_bones)
+    for (int bone : pair)
+      if (bone > 0 && bone < B) {
+        paired[bone] = 1;
+        if (options.limb_plane > 0) limb_bones.push_back(bone);
+      }
+  if (options.midline_plane > 0)
     for (int bone = 1; bone < B; ++bone)
       if (!paired[bone]) midline_bones.push_back(bone);
-  }
 
   // Temporal smoothness of the motion, and the priors on the bones' rotations.
   if (request.smoothness) {
