@@ -20,6 +20,7 @@ OPTIONAL_KWARGS = {
     "rest_prior": ("rest_prior",),
     "texture": ("texture",),
     "limb_plane": ("limb_plane",),
+    "midline_plane": ("midline_plane",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
 BASE_KWARGS = ("working_size", "fps", "flow", "threads")
@@ -90,7 +91,7 @@ def settings_for(phase, settings):
     if phase != "preprocess":
         keys.append("mesh_vertices")
     if phase in ("fine", "reconstruct"):
-        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane"]
+        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane"]
     return {k: settings.get(k) for k in keys}
 
 

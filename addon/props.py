@@ -74,6 +74,10 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Limb Plane", default=15.0, min=0.0, max=1000.0, precision=1,
         description="Hold the mirrored limbs to bending in the body's plane of symmetry, which the "
                     "outline of a side view cannot see; 0 is off")
+    midline_plane: FloatProperty(
+        name="Midline Plane", default=0.0, min=0.0, max=1000.0, precision=1,
+        description="Hold the bones without a mirror (spine, neck, head, tail) to bending in the "
+                    "body's plane of symmetry, as Limb Plane does the limbs; 0, the default, is off")
     threads: IntProperty(name="Threads", default=0, min=0, max=256,
                          description="Worker threads for the native phases; 0 uses every core")
     bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
@@ -105,7 +109,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                 "flow": self.flow, "threads": self.threads, "mesh_vertices": self.mesh_vertices,
                 "merge_threshold": round(self.merge_threshold, 4),
                 "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),
-                "limb_plane": round(self.limb_plane, 4)}
+                "limb_plane": round(self.limb_plane, 4),
+                "midline_plane": round(self.midline_plane, 4)}
 
 
 def draw_native_status(layout, st):

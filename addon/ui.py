@@ -82,6 +82,7 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         col.prop(s, "rest_prior", text="Rest Prior")
         col.prop(s, "texture", text="Texture")
         col.prop(s, "limb_plane", text="Limb Plane")
+        col.prop(s, "midline_plane", text="Midline Plane")
         col.prop(s, "threads")
         grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
         for ident, label, _ in PHASE_ITEMS:

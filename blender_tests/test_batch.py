@@ -83,6 +83,7 @@ def body(c):
         has_phases = "PHASES True" in r0.stdout
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
                                 "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
+                                "--midline-plane", "7.5",
                                 "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
@@ -93,7 +94,8 @@ def body(c):
         fine = [m["settings"] for m in metas if "fine_s" in m.get("phases", {})]
         c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
                 fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160 and
-                fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0,
+                fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0 and
+                fine[0].get("midline_plane") == 7.5,
                 f"the settings reach the native fine phase: {fine}")
         progress = [ln for ln in said if "%" in ln]
         c.check(len(progress) >= 2, f"progress lines printed: {progress[:5]}")
@@ -138,6 +140,7 @@ def body(c):
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--glb", "x.obj"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--rest-prior", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--limb-plane", "-1"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--texture", "2000"],
     ]
     # Two through Blender (the exit code must survive it), the rest in this process (same code,
@@ -160,8 +163,11 @@ def body(c):
     c.check(not os.path.exists(os.path.join(tmp, "x.blend")), "no output from bad arguments")
     # The defaults repeat the library's (tests/native/test_cli.py pins the same numbers).
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
-    c.check((a.merge_threshold, a.texture, a.limb_plane) == (0.95, 10.0, 15.0),
-            f"t_o, texture and limb plane default to the library's: {a}")
+    c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane) == (0.95, 10.0, 15.0, 0.0),
+            f"t_o, texture, limb plane and midline plane (off) default to the library's: {a}")
+    # and reach the phases' settings (checked here too, for builds without the phases)
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "7.5"])
+    c.check(mod.settings(a).get("midline_plane") == 7.5, f"the midline plane reaches the phases: {mod.settings(a)}")
     common.rmtree(tmp)
 
 

@@ -44,8 +44,9 @@ def body(c):
     s = ctx.scene.s3o
     s.footage, s.masks, s.merge_threshold, s.mesh_vertices = fdir, mdir, 0.95, 1500
     s.rest_prior = 4.0
-    c.check((s.texture, s.limb_plane) == (10.0, 15.0), "texture and limb plane default to the library's")
-    s.texture, s.limb_plane = 5.0, 0.0
+    c.check((s.texture, s.limb_plane, s.midline_plane) == (10.0, 15.0, 0.0),
+            "texture, limb plane and midline plane (off) default to the library's")
+    s.texture, s.limb_plane, s.midline_plane = 5.0, 0.0, 7.5
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -66,8 +67,9 @@ def body(c):
     c.check(calls["coarse"]["mesh_vertices"] == 1500 and
             abs(calls["fine"]["merge_threshold"] - 0.95) < 1e-6 and calls["fine"]["rest_prior"] == 4.0,
             f"mesh resolution, t_o and the rest prior reach the phases (taken as **kwargs): {calls}")
-    c.check(calls["fine"]["texture"] == 5.0 and calls["fine"]["limb_plane"] == 0.0,
-            f"the texture weight and the limb plane reach the fine phase: {calls['fine']}")
+    c.check(calls["fine"]["texture"] == 5.0 and calls["fine"]["limb_plane"] == 0.0 and
+            calls["fine"]["midline_plane"] == 7.5,
+            f"the texture weight and the limb and midline planes reach the fine phase: {calls['fine']}")
     c.check(calls["preprocess"]["cache"] == os.path.join(cache_root, "native"),
             "the native cache is inside the cache folder")
     c.check(calls["fine"]["out"] == bundle_dir and os.path.exists(
@@ -100,8 +102,8 @@ def body(c):
     job.run()
     c.check([n for n, _ in fake.CALLS] == ["fine"], f"only the fine phase reran: {fake.CALLS}")
 
-    # 3c. And a new texture weight or limb plane.
-    for prop, value in (("texture", 0.0), ("limb_plane", 15.0)):
+    # 3c. And a new texture weight, limb plane or midline plane.
+    for prop, value in (("texture", 0.0), ("limb_plane", 15.0), ("midline_plane", 0.0)):
         setattr(bpy.context.scene.s3o, prop, value)
         fake.CALLS.clear()
         job, _ = s3o.operators.make_job(bpy.context, "all")

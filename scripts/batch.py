@@ -117,6 +117,9 @@ def parse(argv):
     p.add_argument("--limb-plane", type=float, default=15.0,
                    help="hold the mirrored limbs to bending in the body's plane of symmetry "
                         "(0 = off)")
+    p.add_argument("--midline-plane", type=float, default=0.0,
+                   help="hold the bones without a mirror (spine, neck, head, tail) to bending in "
+                        "the body's plane of symmetry (0 = off, the default)")
     p.add_argument("--anchor", default="ROOT", choices=["ROOT", "CAMERA"],
                    help="what stays fixed in the Blender world")
     args = p.parse_args(argv)
@@ -176,7 +179,7 @@ def parse(argv):
         raise BatchError("--merge-threshold must lie between 0 and 1.")
     if not 0.0 <= args.rest_prior <= 100.0:
         raise BatchError("--rest-prior must lie between 0 and 100.")
-    for flag in ("texture", "limb_plane"):
+    for flag in ("texture", "limb_plane", "midline_plane"):
         if not 0.0 <= getattr(args, flag) <= 1000.0:
             raise BatchError(f"--{flag.replace('_', '-')} must lie between 0 and 1000.")
     return args
@@ -186,7 +189,8 @@ def settings(args):
     return {"working_size": args.working_size, "fps": args.fps, "flow": args.flow,
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
-            "texture": args.texture, "limb_plane": args.limb_plane}
+            "texture": args.texture, "limb_plane": args.limb_plane,
+            "midline_plane": args.midline_plane}
 
 
 # --- one clip ------------------------------------------------------------------------------------

@@ -253,7 +253,7 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     # the texture term and the limb-plane prior are on by default, can be turned off, and a
     # negative weight is named. The defaults are the library's, which the add-on's panel and
     # scripts/batch.py repeat (their tests pin the same numbers): t_o 0.95, texture 10, limb
-    # plane 15.
+    # plane 15, midline plane 0.
     assert meta["settings"]["texture"] == 10 and meta["settings"]["limb_plane"] == 15
     assert meta["settings"]["merge_threshold"] == 0.95
     assert meta["settings"]["midline_plane"] == 0    # off by default, and set by its flag below
