@@ -21,6 +21,7 @@ OPTIONAL_KWARGS = {
     "texture": ("texture",),
     "limb_plane": ("limb_plane",),
     "midline_plane": ("midline_plane",),
+    "near_by_image": ("near_by_image",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
 BASE_KWARGS = ("working_size", "fps", "flow", "threads")
@@ -89,7 +90,7 @@ def settings_for(phase, settings):
     """The settings a phase's result depends on, so changing t_o reruns the fine phase only."""
     keys = ["working_size", "fps", "flow"]
     if phase != "preprocess":
-        keys.append("mesh_vertices")
+        keys += ["mesh_vertices", "near_by_image"]  # coarse settings: fine starts from its result
     if phase in ("fine", "reconstruct"):
         keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane"]
     return {k: settings.get(k) for k in keys}

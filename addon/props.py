@@ -78,6 +78,12 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Midline Plane", default=0.0, min=0.0, max=1000.0, precision=1,
         description="Hold the bones without a mirror (spine, neck, head, tail) to bending in the "
                     "body's plane of symmetry, as Limb Plane does the limbs; 0, the default, is off")
+    near_by_image: BoolProperty(
+        name="Near Legs by Image", default=False,
+        description="When lifting the outline's skeleton to 3D, put nearer the camera the leg of "
+                    "each mirrored pair whose foot is lower and whose branch is longer in the "
+                    "image; off by default (worse on average), for a clip where the wrong leg "
+                    "comes out nearer")
     threads: IntProperty(name="Threads", default=0, min=0, max=256,
                          description="Worker threads for the native phases; 0 uses every core")
     bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
@@ -110,7 +116,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                 "merge_threshold": round(self.merge_threshold, 4),
                 "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),
                 "limb_plane": round(self.limb_plane, 4),
-                "midline_plane": round(self.midline_plane, 4)}
+                "midline_plane": round(self.midline_plane, 4),
+                "near_by_image": bool(self.near_by_image)}
 
 
 def draw_native_status(layout, st):

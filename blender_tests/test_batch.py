@@ -83,7 +83,7 @@ def body(c):
         has_phases = "PHASES True" in r0.stdout
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
                                 "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
-                                "--midline-plane", "7.5",
+                                "--midline-plane", "7.5", "--near-legs-by-image",
                                 "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
@@ -97,6 +97,10 @@ def body(c):
                 fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0 and
                 fine[0].get("midline_plane") == 7.5,
                 f"the settings reach the native fine phase: {fine}")
+        # a coarse setting: the coarse bundle records it, and the fine one (made from coarse's)
+        c.check(len(metas) >= 2 and all(m["settings"].get("near_legs_by_image") is True for m in metas),
+                f"near legs by image reaches the native coarse and fine phases: "
+                f"{[(m.get('phases'), m['settings'].get('near_legs_by_image')) for m in metas]}")
         progress = [ln for ln in said if "%" in ln]
         c.check(len(progress) >= 2, f"progress lines printed: {progress[:5]}")
     else:
@@ -165,9 +169,14 @@ def body(c):
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
     c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane) == (0.95, 10.0, 15.0, 0.0),
             f"t_o, texture, limb plane and midline plane (off) default to the library's: {a}")
+    c.check(a.near_by_image is False and mod.settings(a).get("near_by_image") is False,
+            f"near legs by image is off by default, as the library's: {mod.settings(a)}")
     # and reach the phases' settings (checked here too, for builds without the phases)
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "7.5"])
     c.check(mod.settings(a).get("midline_plane") == 7.5, f"the midline plane reaches the phases: {mod.settings(a)}")
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--near-legs-by-image"])
+    c.check(mod.settings(a).get("near_by_image") is True,
+            f"near legs by image reaches the phases: {mod.settings(a)}")
     common.rmtree(tmp)
 
 

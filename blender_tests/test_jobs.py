@@ -44,9 +44,9 @@ def body(c):
     s = ctx.scene.s3o
     s.footage, s.masks, s.merge_threshold, s.mesh_vertices = fdir, mdir, 0.95, 1500
     s.rest_prior = 4.0
-    c.check((s.texture, s.limb_plane, s.midline_plane) == (10.0, 15.0, 0.0),
-            "texture, limb plane and midline plane (off) default to the library's")
-    s.texture, s.limb_plane, s.midline_plane = 5.0, 0.0, 7.5
+    c.check((s.texture, s.limb_plane, s.midline_plane, s.near_by_image) == (10.0, 15.0, 0.0, False),
+            "texture, limb plane, midline plane (off) and near legs by image (off) default to the library's")
+    s.texture, s.limb_plane, s.midline_plane, s.near_by_image = 5.0, 0.0, 7.5, True
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -70,6 +70,9 @@ def body(c):
     c.check(calls["fine"]["texture"] == 5.0 and calls["fine"]["limb_plane"] == 0.0 and
             calls["fine"]["midline_plane"] == 7.5,
             f"the texture weight and the limb and midline planes reach the fine phase: {calls['fine']}")
+    c.check(calls["coarse"]["near_by_image"] is True and calls["fine"]["near_by_image"] is True,
+            f"near legs by image reaches the coarse phase and the fine one (which makes the coarse "
+            f"model again when the native cache lacks it): {calls['coarse']} {calls['fine']}")
     c.check(calls["preprocess"]["cache"] == os.path.join(cache_root, "native"),
             "the native cache is inside the cache folder")
     c.check(calls["fine"]["out"] == bundle_dir and os.path.exists(
@@ -109,6 +112,17 @@ def body(c):
         job, _ = s3o.operators.make_job(bpy.context, "all")
         job.run()
         c.check([n for n, _ in fake.CALLS] == ["fine"], f"a new {prop}: only the fine phase reran: {fake.CALLS}")
+
+    # 3d. Near legs by image is a coarse setting: coarse and fine (which starts from coarse's
+    # result) rerun, the preprocessing is kept.
+    bpy.context.scene.s3o.near_by_image = False
+    fake.CALLS.clear()
+    job, _ = s3o.operators.make_job(bpy.context, "all")
+    job.run()
+    c.check([n for n, _ in fake.CALLS] == ["coarse", "fine"] and job.from_cache == ["preprocess"],
+            f"a new near legs by image: coarse and fine reran, not preprocess: {fake.CALLS} {job.from_cache}")
+    c.check(all(kw.get("near_by_image") is False for _, kw in fake.CALLS),
+            f"turned off, it reaches both phases as False: {fake.CALLS}")
 
     # 4. Cancel stops the worker within a moment and records nothing.
     os.environ["S3O_FAKE_STEPS"], os.environ["S3O_FAKE_DELAY"] = "400", "0.02"
@@ -170,8 +184,11 @@ def body(c):
     cube = bpy.data.objects.get("Cube")  # the factory scene's, around the origin
     c.check(cube is None or not cube.visible_get(),
             "a mesh that enclosed the rig (the factory cube) is hidden so the rig shows")
-    text = common.draw_panel(s3o.ui.S3O_PT_phases, bpy.context).text()
+    panel = common.draw_panel(s3o.ui.S3O_PT_phases, bpy.context)
+    text = panel.text()
     c.check("all done" in text, f"the panel shows how the run ended: {text!r}")
+    c.check(("prop", "near_by_image") in [e[:2] for e in panel.log],
+            "the phases panel shows the near-legs-by-image checkbox")
     common.forget_addon()
     common.rmtree(tmp)
 

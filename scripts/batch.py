@@ -120,6 +120,9 @@ def parse(argv):
     p.add_argument("--midline-plane", type=float, default=0.0,
                    help="hold the bones without a mirror (spine, neck, head, tail) to bending in "
                         "the body's plane of symmetry (0 = off, the default)")
+    p.add_argument("--near-legs-by-image", dest="near_by_image", action="store_true",
+                   help="coarse phase: lift nearer the camera the leg of each mirrored pair whose "
+                        "foot is lower and whose branch is longer in the image (off by default)")
     p.add_argument("--anchor", default="ROOT", choices=["ROOT", "CAMERA"],
                    help="what stays fixed in the Blender world")
     args = p.parse_args(argv)
@@ -190,7 +193,7 @@ def settings(args):
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
             "texture": args.texture, "limb_plane": args.limb_plane,
-            "midline_plane": args.midline_plane}
+            "midline_plane": args.midline_plane, "near_by_image": args.near_by_image}
 
 
 # --- one clip ------------------------------------------------------------------------------------
