@@ -3,6 +3,7 @@ import os
 import stat
 import sys
 
+import numpy as np
 import pytest
 
 import eval_scenes as scenes
@@ -70,13 +71,20 @@ print(json.dumps({{"epochs_run": 3, "skeleton_settled_after": 2, "stages": [{{"s
 """
 
 
-def bench_on_a_plate(tmp_path, section, document=None, name="plate"):
+def bench_on_a_plate(tmp_path, section, document=None, name="plate", truth_offsets=None):
     """scripts/bench --only SECTION on the plate clip (in a folder called `name`) with the
     stand-in CLI: (the run, the document's text, the clip's first row of its table as column ->
-    cell)."""
+    cell). With `truth_offsets` the clip is a rendered one: its groundtruth/ holds the plate
+    at those offsets, while the stand-in's bundle keeps the moving plate."""
     offsets = [0, 4, 8, 12]
     data = tmp_path / name
     scenes.plate_data(data, offsets)
+    if truth_offsets is not None:
+        V, F = scenes.plate_sequence(truth_offsets)
+        (data / "groundtruth").mkdir()
+        np.save(data / "groundtruth" / "posed_vertices.npy", V)
+        np.save(data / "groundtruth" / "faces.npy", F)
+        np.save(data / "groundtruth" / "intrinsics.npy", np.repeat(scenes.K[None], len(V), axis=0))
     fake = tmp_path / "s3o"
     fake.write_text(FAKE.format(py=PY, lib=str(LIB), tests=os.path.dirname(__file__), offsets=offsets))
     fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
@@ -104,6 +112,14 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert col["F@2%"] == col["F@2% each frame"] == "—"  # the plate has no true mesh
     r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", tmp_path / "BENCH.md"])
     assert r.returncode == 2 and "nosuch" in r.stderr
+
+
+def test_the_table_tells_the_two_alignments_of_a_rendered_clip_apart(tmp_path):
+    # The truth travels ten times as far as the bundle: each frame aligned on its own, the
+    # shapes agree exactly; one similarity for the whole clip cannot undo the travel.
+    _, _, col = bench_on_a_plate(tmp_path, "reconstruction", truth_offsets=[0, 40, 80, 120])
+    assert col["F@2% each frame"] == "100.0"
+    assert float(col["F@2%"]) < 50, col
 
 
 @pytest.mark.parametrize("section,setting", [("rest-prior", "--rest-prior 4"), ("no-texture", "--texture 0"),
