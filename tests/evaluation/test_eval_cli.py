@@ -35,8 +35,10 @@ def test_json_output_has_the_reference_keys(case, tmp_path):
     assert os.path.exists(tmp_path / "pics" / "overview.jpg") and len(out["pictures"]) >= 2
     r = evaluate("-", data, "--zero", "--json")
     assert r.returncode == 0 and "PCK-T" in json.loads(r.stdout) and "mIoU" in json.loads(r.stdout)
+    assert set(out["PCK-T_by_distance"]) == {"1-5"}  # the plate's frames 0, 1 and 2
     r = evaluate(bundle, data)
     assert r.returncode == 0 and "PCK-T" in r.stdout
+    assert "frames apart 1-5 100 %" in r.stdout
 
 
 def bad(args, *names):

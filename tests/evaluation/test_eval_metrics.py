@@ -142,6 +142,29 @@ def test_skeleton_metrics():
     assert r["CD-J2J"] == pytest.approx(np.mean(0.5 * d / 10))
 
 
+def test_true_joint_error_is_each_true_joints_distance_to_the_nearest_predicted():
+    rng = np.random.default_rng(1)
+    true = np.stack([rng.uniform(-1, 1, (6, 3)) * 3 for _ in range(2)])
+    assert metrics.skeleton_metrics(true.copy(), true, 2.0)["true_joint_error"] == [0.0] * 6
+    # joint 4 missing from the prediction: only it is off, by its distance to the nearest other
+    pred = np.delete(true, 4, axis=1)
+    err = metrics.skeleton_metrics(pred, true, 2.0)["true_joint_error"]
+    want = np.linalg.norm(true[:, 4:5] - pred, axis=2).min(1).mean() / 2.0
+    assert err[4] == pytest.approx(want) and want > 0
+    assert [e for j, e in enumerate(err) if j != 4] == [0.0] * 5
+
+
+def test_pck_t_by_distance_bands_the_transfers_by_frames_apart():
+    t = [(0, 1, 0, None, None, True), (1, 0, 0, None, None, False),   # 1 apart: half right
+         (0, 5, 2, None, None, True),                                  # 5 apart: still the first band
+         (0, 6, 2, None, None, False), (20, 5, 1, None, None, True),  # 6 and 15 apart
+         (0, 40, 3, None, None, True)]                                 # 40 apart
+    assert metrics.pck_t_by_distance(t) == {"1-5": {"PCK-T": pytest.approx(200 / 3), "pairs": 3},
+                                            "6-15": {"PCK-T": 50.0, "pairs": 2},
+                                            "31+": {"PCK-T": 100.0, "pairs": 1}}
+    assert metrics.pck_t_by_distance([]) == {}
+
+
 def test_bundle_joints_count_a_shared_point_once():
     bones = [{"name": "a", "parent": -1, "head": [0, 0, 0], "tail": [1, 0, 0]},
              {"name": "b", "parent": 0, "head": [1, 0, 0], "tail": [2, 0, 0]},
@@ -222,6 +245,10 @@ def test_pck_t_per_keypoint_splits_the_transfers_by_keypoint(plate, tmp_path):
          (0, 1, 7, None, None, False)]
     assert metrics.pck_t_per_keypoint(t) == {"3": {"PCK-T": pytest.approx(200 / 3), "pairs": 3},
                                              "7": {"PCK-T": 0.0, "pairs": 1}}
+    # The bands of frames apart add up to the same transfers (the plate's frames: OFFSETS).
+    bands = evaluate(str(tmp_path / "b"), str(data))["PCK-T_by_distance"]
+    assert bands and all(v["PCK-T"] == 100.0 for v in bands.values())
+    assert sum(v["pairs"] for v in bands.values()) == len(OFFSETS) * (len(OFFSETS) - 1) * 16
     # The still bundle: every keypoint's share weighs into the whole PCK-T by its pairs.
     write_bundle(tmp_path / "s", np.repeat(V[:1], len(V), 0), F, scenes.K)
     out = evaluate(str(tmp_path / "s"), str(data))

@@ -93,10 +93,14 @@ def test_the_ground_truth_is_a_perfect_bundle(creature_clip, tmp_path):
     assert out["PCK-T"] == 100.0 and out["mIoU"] == 1.0
     assert out["Chamfer"] < 1e-3 and out["F@2%"] == 100.0
     assert out["CD-J2J"] < 1e-6 and out["joints"] == out["joints_true"] and out["bones"] == out["bones_true"]
+    # each true joint by its skeleton.json name, each on a predicted one
+    assert list(out["true_joint_error"]) == sk["joints"] and max(out["true_joint_error"].values()) < 1e-6
     assert "F@2%_frame_aligned" not in out              # only when asked: it costs a pass per frame
     r = run([PY, REPO / "scripts" / "evaluate", b, creature_clip, "--frame-aligned", "--samples", "500"])
     assert r.returncode == 0, r.stderr
     assert "each frame aligned on its own: Chamfer 0.00 %, F@2% 100.0 %" in r.stdout, r.stdout
+    far = [ln for ln in r.stdout.splitlines() if ln.startswith("  farthest true joints ")]
+    assert len(far) == 1 and far[0].count(" 0.000") == 3, r.stdout
 
 
 def test_a_mesh_sequence_renders_to_a_video_with_a_ground_plane(tmp_path):

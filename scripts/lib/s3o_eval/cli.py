@@ -50,6 +50,9 @@ def main(argv=None):
         if per:
             worst = sorted(per.items(), key=lambda kv: (kv[1]["PCK-T"], int(kv[0])))[:5]
             lines.insert(2, "  worst keypoints " + ", ".join(f"{k} {v['PCK-T']:.0f} %" for k, v in worst))
+        bands = out.get("PCK-T_by_distance") or {}
+        if bands:
+            lines.insert(3, "  frames apart " + ", ".join(f"{k} {v['PCK-T']:.0f} %" for k, v in bands.items()))
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")
@@ -59,6 +62,9 @@ def main(argv=None):
         if "CD-J2J" in out:
             lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
                          f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")
+            far = sorted(out.get("true_joint_error", {}).items(), key=lambda kv: -kv[1])[:3]
+            if far:
+                lines.append("  farthest true joints " + ", ".join(f"{n} {e:.3f}" for n, e in far))
         if out.get("leg_bones"):
             legs = []
             for n, c in out["leg_bones"].items():

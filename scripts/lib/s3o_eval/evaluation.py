@@ -14,9 +14,12 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     """Returns the result object `scripts/evaluate --json` prints.
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
-    "PCK-T_per_keypoint" (metrics.pck_t_per_keypoint), "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/ has the truth, "Chamfer" and
-    "F@2%" (percent of the true bounding-box diagonal), "alignment_scale", and for a true
-    skeleton "CD-J2J" (fraction of the body length), "joints", "joints_true", "bones",
+    "PCK-T_per_keypoint" (metrics.pck_t_per_keypoint), "PCK-T_by_distance"
+    (metrics.pck_t_by_distance), "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/
+    has the truth, "Chamfer" and "F@2%" (percent of the true bounding-box diagonal),
+    "alignment_scale", and for a true skeleton "CD-J2J" (fraction of the body length),
+    "true_joint_error" ({joint name of skeleton.json: its mean distance to the nearest
+    predicted joint, fraction of the body length}), "joints", "joints_true", "bones",
     "bones_true", and where the true bones name the legs (leg_<name>_<k>) "leg_bones" (bones of
     the predicted skeleton per true leg, metrics.leg_bones) and "leg_tip_error" (its foot tip's
     mean distance, fraction of the body length). zero: the no-motion baseline, needing no
@@ -72,6 +75,7 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
         out["PCK-T"] = pck["PCK-T"]
         out["pairs_keypoints"] = pck["pairs_keypoints"]
         out["PCK-T_per_keypoint"] = metrics.pck_t_per_keypoint(pck["transfers"])
+        out["PCK-T_by_distance"] = metrics.pck_t_by_distance(pck["transfers"])
     else:
         out["PCK-T"] = None
         out["pairs_keypoints"] = 0
@@ -95,6 +99,10 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             body = float(sk.get("body_length") or 0) or float(np.ptp(gt.posed_vertices[0], axis=0).max())
             pj = metrics.bundle_joints(b.bones, b.bone_transforms)
             out.update(metrics.skeleton_metrics(pj, gt.joints, body, sim))
+            names = sk.get("joints")
+            if not (isinstance(names, list) and len(names) == gt.joints.shape[1]):
+                names = [str(j) for j in range(gt.joints.shape[1])]
+            out["true_joint_error"] = {str(n): e for n, e in zip(names, out["true_joint_error"])}
             legs = metrics.leg_bones(b.bones, b.bone_transforms, sk.get("bones", []), gt.joints, sim)
             if legs:
                 out["leg_bones"] = {n: c for n, (c, _) in legs.items()}

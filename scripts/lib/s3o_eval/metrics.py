@@ -89,6 +89,23 @@ def pck_t(annotations, mask_area, V=None, F=None, K=None, raster_of=None, zero=F
             "pairs_keypoints": len(correct), "transfers": transfers}
 
 
+PCK_DISTANCE_BANDS = ((1, 5), (6, 15), (16, 30), (31, None))  # frames apart, inclusive
+
+
+def pck_t_by_distance(transfers, bands=PCK_DISTANCE_BANDS):
+    """PCK-T of the transfers between frames i and j, by how far apart they are (|i - j| in
+    each band (lo, hi), hi None for no end), to tell a reconstruction that loses the subject
+    from one annotated frame to the next (low in the first band) from one that only drifts
+    over long spans: {"1-5": {"PCK-T": percent, "pairs": count}, ..., "31+": ...}, only the
+    bands that have transfers, in band order. transfers as pck_t's."""
+    out = {}
+    for lo, hi in bands:
+        ok = [c for i, j, _, _, _, c in transfers if abs(i - j) >= lo and (hi is None or abs(i - j) <= hi)]
+        if ok:
+            out[f"{lo}-{hi}" if hi is not None else f"{lo}+"] = {"PCK-T": 100.0 * sum(ok) / len(ok), "pairs": len(ok)}
+    return out
+
+
 def pck_t_per_keypoint(transfers):
     """PCK-T of each keypoint index over its transfers (pck_t's "transfers"), to see which part
     of the body a change costs: {index (str, as JSON keys are): {"PCK-T": percent, "pairs":
@@ -296,7 +313,9 @@ def joint_chamfer(pred, true):
 
 def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     """CD-J2J per frame as a fraction of body_length, after the similarity `sim` (from the mesh
-    alignment) is applied to the predicted joints. pred (T, P, 3), true (T, J, 3)."""
+    alignment) is applied to the predicted joints. pred (T, P, 3), true (T, J, 3).
+    "true_joint_error" (J,): each true joint's mean distance over the frames to the nearest
+    predicted joint, also a fraction of body_length."""
     if not body_length > 0:
         raise InputError("groundtruth/skeleton.json: body_length must be positive.")
     if pred_joints.shape[1] == 0:
@@ -304,7 +323,12 @@ def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     if sim is not None:
         pred_joints = np.stack([apply_similarity(p, sim) for p in pred_joints])
     per = [joint_chamfer(p, g) / body_length for p, g in zip(pred_joints, true_joints)]
+    # Each true joint's mean distance to its nearest predicted joint: where CD-J2J's
+    # true-to-predicted half comes from.
+    d = np.linalg.norm(true_joints[:, :, None, :] - pred_joints[:, None, :, :], axis=3)
+    nearest = d.min(2).mean(0) / body_length
     return {"CD-J2J": float(np.mean(per)), "CD-J2J_per_frame": [float(x) for x in per],
+            "true_joint_error": [float(x) for x in nearest],
             "joints": int(pred_joints.shape[1]), "joints_true": int(true_joints.shape[1])}
 
 
