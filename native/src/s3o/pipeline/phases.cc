@@ -14,6 +14,7 @@
 #include "s3o/core/threads.h"
 #include "s3o/pipeline/pictures.h"
 #include "s3o/render/silhouette.h"
+#include "s3o/skeleton_update/joint_positions.h"
 #include "s3o/skeleton_update/skeleton_update.h"
 #include "s3o/source_hash.h"
 
@@ -117,6 +118,7 @@ json phase_settings(const PhaseOptions& o) {
   s["limb_plane"] = o.fine.energy.limb_plane;
   s["midline_plane"] = o.fine.energy.midline_plane;
   s["upsample_epoch"] = o.upsample_epoch;
+  s["aim_leaves"] = o.learn_skeleton && o.skeleton_update.aim_leaves;
   return s;
 }
 
@@ -256,6 +258,9 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
   }
   FineReport report;
   ArticulatedModel model = fit_motion_and_shape(coarse, footage, pre.flow, fine, progress, &report);
+  // The learned rig's leaves end at the tips of their parts (the posed mesh is unchanged).
+  if (options.learn_skeleton && options.skeleton_update.aim_leaves)
+    model = aim_leaves(model, options.skeleton_update);
 
   std::vector<double> ious(footage.num_frames());
   for (int t = 0; t < footage.num_frames(); ++t) ious[t] = silhouette_iou(model, t, footage.masks[t]);

@@ -90,4 +90,38 @@ JointUpdate update_joints(const ArticulatedModel& model, const SkeletonUpdateOpt
   return out;
 }
 
+ArticulatedModel aim_leaves(const ArticulatedModel& model, const SkeletonUpdateOptions& options) {
+  options.Check();
+  model.Check();
+  ArticulatedModel out = model;
+  const Skeleton& S = model.skeleton;
+  const int B = S.size();
+  std::vector<uint8_t> leaf(B, 1);
+  for (int c = 1; c < B; ++c) leaf[S.bones[c].parent] = 0;
+  const std::vector<std::vector<int>> part = dominated_vertices(model.weights);
+  for (int b = 0; b < B; ++b) {
+    if (!leaf[b] || part[b].size() < 4) continue;
+    const Eigen::Vector3d head = S.bones[b].head;
+    std::vector<double> dist;
+    dist.reserve(part[b].size());
+    for (int n : part[b]) dist.push_back((model.vertices.row(n).transpose() - head).norm());
+    std::vector<double> sorted = dist;
+    const size_t k = static_cast<size_t>(options.leaf_tip_quantile * (sorted.size() - 1));
+    std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+    const double cut = sorted[k];
+    Eigen::Vector3d tip = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (size_t i = 0; i < part[b].size(); ++i)
+      if (dist[i] >= cut) {
+        tip += model.vertices.row(part[b][i]).transpose();
+        ++count;
+      }
+    tip /= count;
+    // A tip at the head (a part all around its joint) leaves the bone as it was.
+    if ((tip - head).norm() > 1e-6 * std::max(1.0, skeleton_extent(S))) out.skeleton.bones[b].tail = tip;
+  }
+  out.Check();
+  return out;
+}
+
 }  // namespace s3o

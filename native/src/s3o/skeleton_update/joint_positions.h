@@ -30,4 +30,16 @@ struct JointUpdate {
 
 JointUpdate update_joints(const ArticulatedModel& model, const SkeletonUpdateOptions& options);
 
+// The rig's leaves aimed at the tips of their parts, for the bundle once the skeleton is
+// learned: each leaf's tail moves to the mean of the canonical vertices it dominates whose
+// distance from its head is at least the options.leaf_tip_quantile quantile of theirs.
+// update_joints() keeps a leaf along its old edge, whose direction the coarse skeleton took
+// from the canonical frame's 2D skeleton and nothing corrects: on the rendered horse the
+// neck's leaf pointed forward out of the chest while the neck rose. Heads, weights,
+// Gaussians and motion stay, so the posed mesh does not change, only the rig; a leaf that
+// dominates fewer than 4 vertices keeps its tail. It is not part of the M-step, where a
+// leaf's geometry feeds growth, the length evidence and upsampling, and aiming the leaves
+// there moved the fit (issue 6's note of 2026-12-24).
+ArticulatedModel aim_leaves(const ArticulatedModel& model, const SkeletonUpdateOptions& options);
+
 }  // namespace s3o

@@ -27,6 +27,8 @@ void SkeletonUpdateOptions::Check() const {
           "skeleton min_visible_fraction must be between 0 and 1");
   require(finite(merge_quantile) && merge_quantile >= 0 && merge_quantile < 1,
           "skeleton merge_quantile must be in [0, 1)");
+  require(finite(leaf_tip_quantile) && leaf_tip_quantile >= 0 && leaf_tip_quantile < 1,
+          "skeleton leaf_tip_quantile must be in [0, 1)");
   require(finite(length_step_limit) && length_step_limit > 0,
           "skeleton length_step_limit must be positive");
   require(finite(min_section_length) && min_section_length >= 0 && min_section_length < 0.5,

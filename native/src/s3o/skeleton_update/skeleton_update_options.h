@@ -116,6 +116,12 @@ struct SkeletonUpdateOptions {
   // at the commit before it, where the paper's mean moved the neck's joint up to the skin.)
   bool joints_along_edge = true;
 
+  // The rig's leaves, once the skeleton is learned (aim_leaves() in joint_positions.h): each
+  // leaf's tail goes to the tip of its part, the mean of the vertices it dominates whose
+  // distance from its head is at least the leaf_tip_quantile quantile of theirs.
+  bool aim_leaves = true;
+  double leaf_tip_quantile = 0.9;
+
   // Upsampling: every bone becomes upsample_sections bones of equal length.
   int upsample_sections = 2;
 

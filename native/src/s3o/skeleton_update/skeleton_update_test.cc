@@ -614,6 +614,35 @@ TEST(SkeletonUpdateJoints, AJointSlidesAlongItsBoneToThePatchOfSkinAboveIt) {
   EXPECT_GT(mean.head.y(), 0.1) << "the paper's mean goes to the skin";
 }
 
+TEST(SkeletonUpdateJoints, LeavesAimAtTheTipsOfTheirParts) {
+  ArticulatedModel m = chain_model(3, 3);
+  std::mt19937 rng(5);
+  for (int t = 0; t < 3; ++t) m.poses[t] = testing::random_pose(3, rng, 0.6);
+  // The leaf's edge leaves its part: from x = 2 up and out of the tube.
+  m.skeleton.bones[2].tail = Eigen::Vector3d(2.6, 0.8, 0);
+  const ArticulatedModel a = aim_leaves(m, {});
+  expect_valid(a);
+  const Bone& leaf = a.skeleton.bones[2];
+  // The tip: the far end of the tube, near its axis (the last rings, the tube's radius 0.2).
+  EXPECT_NEAR(leaf.tail.x(), 3, 0.08);
+  EXPECT_NEAR(leaf.tail.y(), 0, 0.02);
+  EXPECT_NEAR(leaf.tail.z(), 0, 0.02);
+  EXPECT_LE(leaf.tail.x(), 3 + 1e-12) << "inside the part";
+  // Only the leaf's tail moved: heads, the other bones, weights and motion stay, and so does
+  // every posed mesh.
+  for (int b = 0; b < 3; ++b) EXPECT_EQ(a.skeleton.bones[b].head, m.skeleton.bones[b].head);
+  for (int b = 0; b < 2; ++b) EXPECT_EQ(a.skeleton.bones[b].tail, m.skeleton.bones[b].tail);
+  EXPECT_EQ(a.weights, m.weights);
+  EXPECT_LT(posed_change(a, m), kExact);
+  // A coarser quantile takes more of the part: the tip moves toward the joint.
+  SkeletonUpdateOptions wide;
+  wide.leaf_tip_quantile = 0.5;
+  EXPECT_LT(aim_leaves(m, wide).skeleton.bones[2].tail.x(), leaf.tail.x() - 0.1);
+  SkeletonUpdateOptions bad;
+  bad.leaf_tip_quantile = 1;
+  EXPECT_THROW(aim_leaves(m, bad), InputError);
+}
+
 // --- growth -----------------------------------------------------------------------------------
 
 TEST(SkeletonUpdateGrowth, AnElongatedEndPartIsSplitIntoKSections) {
