@@ -210,6 +210,21 @@ def test_reconstruct_on_dog_follows_the_subject(cli, davis, tmp_path):
     scores = evaluate(tmp_path / "bundle", dog)
     assert scores["mIoU"] > 0.8
     assert scores["PCK-T"] > 40
+    # The learned rig's leaves end at the tips of their parts: the mean of the vertices each
+    # dominates at or beyond the 0.9 quantile of their distances from its head.
+    bundle = tmp_path / "bundle"
+    bones = json.loads((bundle / "reconstruction.json").read_text())["bones"]
+    V, W = np.load(bundle / "canonical_vertices.npy"), np.load(bundle / "skin_weights.npy")
+    parents = {b["parent"] for b in bones}
+    leaves = [i for i in range(len(bones)) if i not in parents]
+    assert leaves
+    for i in leaves:
+        part = V[W.argmax(1) == i]
+        if len(part) < 4:
+            continue
+        d = np.linalg.norm(part - bones[i]["head"], axis=1)
+        tip = part[d >= np.sort(d)[int(0.9 * (len(d) - 1))]].mean(0)
+        assert np.linalg.norm(tip - bones[i]["tail"]) < 1e-3 * np.ptp(V, axis=0).max(), bones[i]["name"]
 
 
 def test_fine_from_a_box_fits_with_the_box_masks_loss(cli, clip, tmp_path):
