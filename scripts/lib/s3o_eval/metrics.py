@@ -305,12 +305,6 @@ def bundle_joints(bones, G, merge=1e-3):
     return np.einsum("tkij,kj->tki", G[:, owner[keep]], ph)[..., :3]
 
 
-def joint_chamfer(pred, true):
-    """Mean distance from each true joint to the nearest predicted joint and back, halved."""
-    d = np.linalg.norm(true[:, None, :] - pred[None, :, :], axis=2)
-    return 0.5 * (d.min(1).mean() + d.min(0).mean())
-
-
 def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     """CD-J2J per frame as a fraction of body_length, after the similarity `sim` (from the mesh
     alignment) is applied to the predicted joints. pred (T, P, 3), true (T, J, 3).
@@ -322,10 +316,11 @@ def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
         raise InputError("the bundle's skeleton has no joints.")
     if sim is not None:
         pred_joints = np.stack([apply_similarity(p, sim) for p in pred_joints])
-    per = [joint_chamfer(p, g) / body_length for p, g in zip(pred_joints, true_joints)]
-    # Each true joint's mean distance to its nearest predicted joint: where CD-J2J's
-    # true-to-predicted half comes from.
+    # d[t, j, p]: true joint j to predicted joint p in frame t. A frame's CD-J2J is the mean
+    # distance from each true joint to the nearest predicted one and back, halved; each true
+    # joint's own mean over the frames says where the true-to-predicted half comes from.
     d = np.linalg.norm(true_joints[:, :, None, :] - pred_joints[:, None, :, :], axis=3)
+    per = 0.5 * (d.min(2).mean(1) + d.min(1).mean(1)) / body_length
     nearest = d.min(2).mean(0) / body_length
     return {"CD-J2J": float(np.mean(per)), "CD-J2J_per_frame": [float(x) for x in per],
             "true_joint_error": [float(x) for x in nearest],

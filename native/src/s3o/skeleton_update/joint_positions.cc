@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "s3o/skeleton_update/skeleton_growth.h"
+
 namespace s3o {
 
 JointUpdate update_joints(const ArticulatedModel& model, const SkeletonUpdateOptions& options) {
@@ -95,12 +97,10 @@ ArticulatedModel aim_leaves(const ArticulatedModel& model, const SkeletonUpdateO
   model.Check();
   ArticulatedModel out = model;
   const Skeleton& S = model.skeleton;
-  const int B = S.size();
-  std::vector<uint8_t> leaf(B, 1);
-  for (int c = 1; c < B; ++c) leaf[S.bones[c].parent] = 0;
+  const double floor = 1e-6 * std::max(1.0, skeleton_extent(S));
   const std::vector<std::vector<int>> part = dominated_vertices(model.weights);
-  for (int b = 0; b < B; ++b) {
-    if (!leaf[b] || part[b].size() < 4) continue;
+  for (int b : end_bones(S)) {
+    if (part[b].size() < 4) continue;
     const Eigen::Vector3d head = S.bones[b].head;
     std::vector<double> dist;
     dist.reserve(part[b].size());
@@ -118,7 +118,7 @@ ArticulatedModel aim_leaves(const ArticulatedModel& model, const SkeletonUpdateO
       }
     tip /= count;
     // A tip at the head (a part all around its joint) leaves the bone as it was.
-    if ((tip - head).norm() > 1e-6 * std::max(1.0, skeleton_extent(S))) out.skeleton.bones[b].tail = tip;
+    if ((tip - head).norm() > floor) out.skeleton.bones[b].tail = tip;
   }
   out.Check();
   return out;
