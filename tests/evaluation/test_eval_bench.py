@@ -67,7 +67,11 @@ from s3o_eval.synthetic import write_bundle
 V, F = scenes.plate_sequence({offsets})
 write_bundle(args["--out"], V, F, scenes.K, extra={{"phases": {{"preprocess_s": 0.5, "fine_s": 1.5}}}})
 print("bundle: " + args["--out"])
-print(json.dumps({{"epochs_run": 3, "skeleton_settled_after": 2, "stages": [{{"stage": "start"}}]}}, indent=1))
+chosen = int(sys.argv[sys.argv.index("--canonical-frame") + 1]) if "--canonical-frame" in sys.argv else 1
+coarse = {{"canonical_frame": chosen, "canonical_candidates": [0, 1, 3], "endpoints": 5 + chosen,
+          "symmetric_pairs": 2}}
+print(json.dumps({{"epochs_run": 3, "skeleton_settled_after": 2, "stages": [{{"stage": "start"}}], "bones": 7,
+                  "coarse": coarse}}, indent=1))
 """
 
 
@@ -213,3 +217,36 @@ def test_stability_spread_is_the_mean_and_sample_deviation_of_what_is_there():
     assert stability.spread([1.0, 2.0, 3.0], 1) == "2.0 ± 1.0"
     assert stability.spread([None, 4.0], 2) == "4.00 ± 0.00"
     assert stability.spread([None, None], 1) == "—"
+
+
+def test_canonical_lifts_every_side_view_candidate_from_both_masks(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "canonical", name="dog")
+    assert "<!-- bench:canonical -->" in text
+    runs = tmp_path / "cache" / "runs"
+    for tag in ("", "box-"):
+        auto = (runs / f"canonical-dog-{tag}auto" / "reconstruct.log").read_text()
+        assert "--canonical-frame" not in auto
+        for f in (0, 3):  # the candidates other than the automatic choice (1)
+            assert f"--canonical-frame {f}" in (runs / f"canonical-dog-{tag}{f}" / "reconstruct.log").read_text()
+        assert not (runs / f"canonical-dog-{tag}1").exists()
+    assert all("--box " in p.read_text() for p in runs.glob("canonical-dog-box-*/reconstruct.log"))
+    rows = [[c.strip() for c in l.strip("|").split("|")] for l in text.splitlines() if l.startswith("| dog |")]
+    table = [r for r in rows if len(r) == 10]
+    assert [(r[1], r[2], r[3]) for r in table] == [
+        ("given masks", "1", "automatic"), ("given masks", "0", "--canonical-frame 0"),
+        ("given masks", "3", "--canonical-frame 3"), ("our masks (box)", "1", "automatic"),
+        ("our masks (box)", "0", "--canonical-frame 0"), ("our masks (box)", "3", "--canonical-frame 3")]
+    assert [r[5] for r in table[:3]] == ["6", "5", "8"]  # the lifted frame's endpoints, from its own run
+    assert all(r[4] == "ok" and r[6] == "2" and r[7] == "7" and r[8] == "100.0" for r in table)
+    summary = [r for r in rows if len(r) == 5]
+    assert summary == [["dog", "given masks", "0, 1, 3", "100.0", "100.0 – 100.0"],
+                       ["dog", "our masks (box)", "0, 1, 3", "100.0", "100.0 – 100.0"]]
+
+
+def test_canonical_runs_a_clip_without_a_box_from_its_given_masks_only(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "canonical")
+    assert col["masks"] == "given masks" and col["chosen by"] == "automatic"
+    assert not list((tmp_path / "cache" / "runs").glob("canonical-plate-box-*"))
+    from s3o_bench.sections import canonical
+    assert canonical.pckt_range([78.6, None, 61.24, 70.0]) == "61.2 – 78.6"
+    assert canonical.pckt_range([None]) == "—"

@@ -135,6 +135,9 @@ def test_coarse_on_dog_writes_a_bundle_and_reuses_the_cache(cli, davis, tmp_path
     s = json.loads(first.stdout)
     assert s["endpoints"] == 6 and s["bones"] >= 6
     assert s["canonical_iou"] >= 0.85
+    # the side views it was chosen among, each one that --canonical-frame could lift instead
+    assert s["canonical_frame"] in s["canonical_candidates"] and len(s["canonical_candidates"]) >= 2
+    assert all(0 <= f < 60 for f in s["canonical_candidates"])
     assert "coarse 100%" in first.stderr
     check_bundle(tmp_path / "bundle")
     meta = json.loads((tmp_path / "bundle" / "reconstruction.json").read_text())

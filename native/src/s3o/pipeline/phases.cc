@@ -152,6 +152,8 @@ ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& optio
 
   json info = {{"canonical_frame", c},
                {"canonical_reason", shape.canonical.reason},
+               // the side views it was chosen among (scripts/bench's canonical section lifts each)
+               {"canonical_candidates", shape.canonical.candidates},
                {"endpoints", shape.skeletons2d[c].num_endpoints()},
                {"bones", model.skeleton.size()},
                {"vertices", model.num_vertices()},
