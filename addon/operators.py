@@ -449,6 +449,9 @@ class S3O_OT_run_phase(bpy.types.Operator):
             cached = f" ({', '.join(snap['from_cache'])} from the cache)" if snap["from_cache"] else ""
             STATE.last = f"{STATE.target} done in {snap['seconds']:.1f} s{cached}."
             last = job.results.get(job.steps[-1].name) if job.steps else None
+            note = phases.canonical_note(last)
+            if note:
+                STATE.last += " " + note
             bundle_dir = (last or {}).get("bundle") if isinstance(last, dict) else None
             bundle_dir = bundle_dir or STATE.bundle_dir
             self.report({"INFO"}, "S3O " + STATE.last)

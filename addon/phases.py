@@ -22,6 +22,7 @@ OPTIONAL_KWARGS = {
     "limb_plane": ("limb_plane",),
     "midline_plane": ("midline_plane",),
     "near_by_image": ("near_by_image",),
+    "canonical_frame": ("canonical_frame",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
 BASE_KWARGS = ("working_size", "fps", "flow", "threads")
@@ -78,7 +79,7 @@ def phase_kwargs(fn, phase, footage, masks, settings, cache_root, out):
         kwargs["out"] = out
         names = accepted_kwargs(fn) or set()
         for key, candidates in OPTIONAL_KWARGS.items():
-            if key in settings:
+            if settings.get(key) is not None:  # None: the library's own choice
                 chosen = (candidates[0] if names == ANY_KWARGS
                           else next((c for c in candidates if c in names), None))
                 if chosen:
@@ -93,7 +94,24 @@ def settings_for(phase, settings):
         keys += ["mesh_vertices", "near_by_image"]  # coarse settings: fine starts from its result
     if phase in ("fine", "reconstruct"):
         keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane"]
-    return {k: settings.get(k) for k in keys}
+    out = {k: settings.get(k) for k in keys}
+    if phase != "preprocess" and settings.get("canonical_frame") is not None:
+        # only when chosen by hand, so that the automatic choice keeps its cached runs
+        out["canonical_frame"] = settings["canonical_frame"]
+    return out
+
+
+def canonical_note(summary):
+    """What a coarse or fine summary says of the frame it lifted: 'Lifted frame 58 (side views
+    56, 57, 58, 59).', or '' when it says nothing of it."""
+    if not isinstance(summary, dict) or not isinstance(summary.get("canonical_frame"), int):
+        return ""
+    coarse = summary.get("coarse") if isinstance(summary.get("coarse"), dict) else summary
+    views = coarse.get("canonical_candidates")
+    text = f"Lifted frame {summary['canonical_frame']}"
+    if isinstance(views, list) and views:
+        text += " (side views " + ", ".join(str(v) for v in views) + ")"
+    return text + "."
 
 
 def check_inputs(footage, masks, box=None):

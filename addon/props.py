@@ -84,6 +84,12 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                     "each mirrored pair whose foot is lower and whose branch is longer in the "
                     "image; off by default (worse on average), for a clip where the wrong leg "
                     "comes out nearer")
+    canonical_frame: IntProperty(
+        name="Canonical Frame", default=-1, min=-1,
+        description="The footage frame (0-based) whose outline the coarse phase lifts to the 3D "
+                    "skeleton; -1 chooses it among the side views. That one frame decides much of "
+                    "the rig: when the legs come out wrong, try another of the side views the last "
+                    "run names")
     threads: IntProperty(name="Threads", default=0, min=0, max=256,
                          description="Worker threads for the native phases; 0 uses every core")
     bundle: StringProperty(name="Bundle", subtype="DIR_PATH",
@@ -117,7 +123,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                 "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),
                 "limb_plane": round(self.limb_plane, 4),
                 "midline_plane": round(self.midline_plane, 4),
-                "near_by_image": bool(self.near_by_image)}
+                "near_by_image": bool(self.near_by_image),
+                "canonical_frame": self.canonical_frame if self.canonical_frame >= 0 else None}
 
 
 def draw_native_status(layout, st):

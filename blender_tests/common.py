@@ -391,7 +391,7 @@ def preprocess(footage, masks, cache=None, working_size=480, fps=None, flow="dis
 def _bundle_phase(name):
     # As the native module: settings as **kwargs, unknown names refused.
     def fn(footage, masks, out, *, progress=None, cancel=None, **kwargs):
-        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "near_by_image", "masks_from_box"}}
+        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "near_by_image", "canonical_frame", "masks_from_box"}}
         if unknown:
             raise InputError(f"unknown setting {{sorted(unknown)}}")
         _check(footage, masks)
@@ -401,10 +401,14 @@ def _bundle_phase(name):
                                  texture=kwargs.get("texture"), limb_plane=kwargs.get("limb_plane"),
                                  midline_plane=kwargs.get("midline_plane"),
                                  near_by_image=kwargs.get("near_by_image"),
+                                 canonical_frame=kwargs.get("canonical_frame"),
                                  masks_from_box=kwargs.get("masks_from_box", False))))
         _work(name, progress, cancel)
         shutil.copytree(os.environ["S3O_FAKE_BUNDLE"], out, dirs_exist_ok=True)
-        return {{"bundle": out, "seconds": 0.0}}
+        # as the library's summaries say which frame was lifted, among which side views
+        chosen, views = kwargs.get("canonical_frame", 3), [2, 3, 4]
+        said = {{"canonical_candidates": views}} if name == "coarse" else {{"coarse": {{"canonical_candidates": views}}}}
+        return dict(said, bundle=out, seconds=0.0, canonical_frame=chosen)
     fn.__name__ = name
     fn.__doc__ = (name + "(footage: str, masks: Optional[str], out: str, *, progress: object = None, "
                   "cancel: object = None, **kwargs) -> object")

@@ -146,6 +146,8 @@ def body(c):
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--limb-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--texture", "2000"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--canonical-frame", "-2"],
+        ["--folder", folder, "--out-dir", out2, "--canonical-frame", "3"],  # a frame of one clip
     ]
     # Two through Blender (the exit code must survive it), the rest in this process (same code,
     # without a Blender start each).
@@ -177,6 +179,10 @@ def body(c):
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--near-legs-by-image"])
     c.check(mod.settings(a).get("near_by_image") is True,
             f"near legs by image reaches the phases: {mod.settings(a)}")
+    c.check(mod.settings(mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")]))
+            .get("canonical_frame") is None, "the canonical frame is the library's choice by default")
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--canonical-frame", "5"])
+    c.check(mod.settings(a).get("canonical_frame") == 5, f"a canonical frame reaches the phases: {mod.settings(a)}")
     common.rmtree(tmp)
 
 

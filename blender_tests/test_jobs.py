@@ -73,6 +73,11 @@ def body(c):
     c.check(calls["coarse"]["near_by_image"] is True and calls["fine"]["near_by_image"] is True,
             f"near legs by image reaches the coarse phase and the fine one (which makes the coarse "
             f"model again when the native cache lacks it): {calls['coarse']} {calls['fine']}")
+    c.check(s.canonical_frame == -1 and calls["coarse"]["canonical_frame"] is None and
+            calls["fine"]["canonical_frame"] is None,
+            f"the canonical frame is left to the library by default: {calls['coarse']} {calls['fine']}")
+    c.check(s3o.phases.canonical_note(job.results["fine"]) == "Lifted frame 3 (side views 2, 3, 4).",
+            f"the fine phase's summary names the lifted frame: {job.results['fine']}")
     c.check(calls["preprocess"]["cache"] == os.path.join(cache_root, "native"),
             "the native cache is inside the cache folder")
     c.check(calls["fine"]["out"] == bundle_dir and os.path.exists(
@@ -123,6 +128,25 @@ def body(c):
             f"a new near legs by image: coarse and fine reran, not preprocess: {fake.CALLS} {job.from_cache}")
     c.check(all(kw.get("near_by_image") is False for _, kw in fake.CALLS),
             f"turned off, it reaches both phases as False: {fake.CALLS}")
+
+    # 3e. So is a canonical frame chosen by hand; set back to automatic, the first runs count.
+    bpy.context.scene.s3o.canonical_frame = 4
+    fake.CALLS.clear()
+    job, _ = s3o.operators.make_job(bpy.context, "all")
+    job.run()
+    c.check([n for n, _ in fake.CALLS] == ["coarse", "fine"] and job.from_cache == ["preprocess"] and
+            all(kw.get("canonical_frame") == 4 for _, kw in fake.CALLS),
+            f"canonical frame 4: coarse and fine reran with it: {fake.CALLS} {job.from_cache}")
+    c.check(s3o.phases.canonical_note(job.results["coarse"]) == "Lifted frame 4 (side views 2, 3, 4).",
+            f"the coarse phase's summary names it: {job.results['coarse']}")
+    c.check(s3o.phases.canonical_note({"bundle": "b"}) == "" and s3o.phases.canonical_note(None) == "",
+            "a summary that names no lifted frame says nothing")
+    bpy.context.scene.s3o.canonical_frame = -1
+    fake.CALLS.clear()
+    job, _ = s3o.operators.make_job(bpy.context, "all")
+    job.run()
+    c.check(fake.CALLS == [] and sorted(job.from_cache) == ["coarse", "fine", "preprocess"],
+            f"back to automatic: every phase from the cache: {fake.CALLS} {job.from_cache}")
 
     # 4. Cancel stops the worker within a moment and records nothing.
     os.environ["S3O_FAKE_STEPS"], os.environ["S3O_FAKE_DELAY"] = "400", "0.02"
@@ -176,7 +200,8 @@ def body(c):
     n_rigs = sum(1 for ob in bpy.data.objects if ob.get("s3o_role") == "armature")
     r = bpy.ops.s3o.run_phase(phase="all")
     c.check(r == {"FINISHED"}, f"run_phase finishes headless: {r}")
-    c.check("done" in s3o.operators.STATE.last, f"panel line: {s3o.operators.STATE.last}")
+    c.check("done" in s3o.operators.STATE.last and "Lifted frame" in s3o.operators.STATE.last,
+            f"panel line, with the lifted frame: {s3o.operators.STATE.last}")
     c.check(bpy.context.scene.s3o.bundle == s3o.operators.STATE.bundle_dir,
             "the bundle folder is in the panel")
     n_after = sum(1 for ob in bpy.data.objects if ob.get("s3o_role") == "armature")

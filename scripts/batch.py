@@ -123,6 +123,9 @@ def parse(argv):
     p.add_argument("--near-legs-by-image", dest="near_by_image", action="store_true",
                    help="coarse phase: lift nearer the camera the leg of each mirrored pair whose "
                         "foot is lower and whose branch is longer in the image (off by default)")
+    p.add_argument("--canonical-frame", type=int, default=-1,
+                   help="coarse phase: the frame (0-based) whose outline is lifted to the 3D "
+                        "skeleton, a side view (-1, the default, chooses it among the side views)")
     p.add_argument("--anchor", default="ROOT", choices=["ROOT", "CAMERA"],
                    help="what stays fixed in the Blender world")
     args = p.parse_args(argv)
@@ -185,6 +188,10 @@ def parse(argv):
     for flag in ("texture", "limb_plane", "midline_plane"):
         if not 0.0 <= getattr(args, flag) <= 1000.0:
             raise BatchError(f"--{flag.replace('_', '-')} must lie between 0 and 1000.")
+    if args.canonical_frame < -1:
+        raise BatchError("--canonical-frame must be a frame index (from 0), or -1 to choose it.")
+    if args.folder and args.canonical_frame >= 0:
+        raise BatchError("--canonical-frame names a frame of one clip; it cannot go with --folder.")
     return args
 
 
@@ -193,7 +200,8 @@ def settings(args):
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
             "texture": args.texture, "limb_plane": args.limb_plane,
-            "midline_plane": args.midline_plane, "near_by_image": args.near_by_image}
+            "midline_plane": args.midline_plane, "near_by_image": args.near_by_image,
+            "canonical_frame": args.canonical_frame if args.canonical_frame >= 0 else None}
 
 
 # --- one clip ------------------------------------------------------------------------------------

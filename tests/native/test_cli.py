@@ -154,6 +154,13 @@ def test_coarse_on_dog_writes_a_bundle_and_reuses_the_cache(cli, davis, tmp_path
     fresh = run(cli, *args, "--fresh")
     assert fresh.returncode == 0 and not json.loads(fresh.stdout)["from_cache"]
     assert np.array_equal(np.load(tmp_path / "bundle" / "posed_vertices.npy"), posed)
+    # another side view chosen by hand is lifted, and the side views are still named
+    other = next(f for f in s["canonical_candidates"] if f != s["canonical_frame"])
+    hand = run(cli, *args, "--canonical-frame", other)
+    assert hand.returncode == 0, hand.stderr
+    hand = json.loads(hand.stdout)
+    assert hand["canonical_frame"] == other and hand["canonical_candidates"] == s["canonical_candidates"]
+    assert "chosen by the user" in hand["canonical_reason"]
 
 
 def test_coarse_on_a_blob_still_gives_a_valid_bundle(cli, clip, tmp_path):

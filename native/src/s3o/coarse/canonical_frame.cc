@@ -26,15 +26,9 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
   CanonicalFrameChoice choice;
   choice.ratios.resize(T);
   for (int t = 0; t < T; ++t) choice.ratios[t] = skeletons[t].extent_ratio();
-  if (options.frame >= 0) {
-    if (options.frame >= T)
-      throw InputError("canonical.frame is " + std::to_string(options.frame) + " but the footage has " +
-                       std::to_string(T) + " frames (0 to " + std::to_string(T - 1) + ")");
-    choice.frame = options.frame;
-    choice.candidates = {options.frame};
-    choice.reason = "frame " + std::to_string(options.frame) + " was chosen by the user";
-    return choice;
-  }
+  if (options.frame >= T)
+    throw InputError("canonical.frame is " + std::to_string(options.frame) + " but the footage has " +
+                     std::to_string(T) + " frames (0 to " + std::to_string(T - 1) + ")");
   std::vector<int> pool;
   for (int t = 0; t < T; ++t)
     if (!options.avoid_border || !skeletons[t].touches_border) pool.push_back(t);
@@ -77,6 +71,12 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
     if (quality(t) > quality(chosen) ||
         (quality(t) == quality(chosen) && choice.ratios[t] > choice.ratios[chosen]))
       chosen = t;
+  }
+  if (options.frame >= 0) {
+    // The user's frame; the side views stay the candidates, the other frames one may try.
+    choice.frame = options.frame;
+    choice.reason = "frame " + std::to_string(options.frame) + " was chosen by the user";
+    return choice;
   }
   choice.frame = chosen;
   char text[256];

@@ -53,7 +53,8 @@ struct CanonicalFrameChoice {
   int frame = -1;
   std::vector<double> ratios;  // T: extent ratio of each frame's skeleton
   std::vector<double> smoothed;  // T: the ratios smoothed over time (over the frames considered)
-  std::vector<int> candidates;  // the frames that were close enough to the best ratio
+  std::vector<int> candidates;  // the frames that were close enough to the best ratio (also
+                                // when the user chose the frame: the side views one may try)
   std::string reason;          // one sentence for the log
 };
 

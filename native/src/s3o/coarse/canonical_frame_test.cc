@@ -114,7 +114,12 @@ TEST(CanonicalFrame, UserChoiceAndErrors) {
   const auto skeletons = turning_sequence({90, 0, 45});
   CanonicalFrameOptions o;
   o.frame = 2;
-  EXPECT_EQ(choose_canonical_frame(skeletons, o).frame, 2);
+  const CanonicalFrameChoice user = choose_canonical_frame(skeletons, o);
+  EXPECT_EQ(user.frame, 2);
+  // the side views are still named, for the user to try another: here the side view, frame 1
+  EXPECT_EQ(user.candidates, choose_canonical_frame(skeletons).candidates);
+  EXPECT_EQ(user.candidates, std::vector<int>{1});
+  EXPECT_NE(user.reason.find("chosen by the user"), std::string::npos) << user.reason;
   o.frame = 3;
   EXPECT_THROW(choose_canonical_frame(skeletons, o), InputError);
   o.frame = -2;
