@@ -49,18 +49,20 @@ def source_rows(args, clip, cli, source, runner):
     coarse = summary.get("coarse") or {}
     chosen = coarse.get("canonical_frame")
     candidates = coarse.get("canonical_candidates") or []
-    runs = [(chosen, "automatic", ev, coarse, summary, status)]
+    runs = [(chosen, "automatic", ev, summary, status)]
     for f in candidates:
         if f == chosen:
             continue
         print(f"bench: canonical: {clip.name}, {source}, frame {f}", flush=True)
         e, s, st = runner(args, clip, cli, f"canonical-{clip.slug}-{tag}{f}", ["--canonical-frame", str(f)])
-        runs.append((f, f"--canonical-frame {f}", e, s.get("coarse") or {}, s, st))
-    rows = [[clip.name, source, fmt(f), how, st, fmt(c.get("endpoints")), fmt(c.get("symmetric_pairs")),
-             fmt(s.get("bones")), fmt(e.get("PCK-T")), fmt(e.get("mIoU"), 3)]
-            for f, how, e, c, s, st in runs]
+        runs.append((f, f"--canonical-frame {f}", e, s, st))
+    rows = []
+    for f, how, e, s, st in runs:
+        c = s.get("coarse") or {}
+        rows.append([clip.name, source, fmt(f), how, st, fmt(c.get("endpoints")), fmt(c.get("symmetric_pairs")),
+                     fmt(s.get("bones")), fmt(e.get("PCK-T")), fmt(e.get("mIoU"), 3)])
     verdict = [clip.name, source, ", ".join(str(f) for f in candidates) or "—", fmt(ev.get("PCK-T")),
-               pckt_range([e.get("PCK-T") for _, _, e, _, _, _ in runs])]
+               pckt_range([e.get("PCK-T") for _, _, e, _, _ in runs])]
     return rows, verdict
 
 
