@@ -59,7 +59,7 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
     mesh_vertices: IntProperty(name="Mesh Resolution", default=2000, min=100, max=200000,
                                description="About how many vertices the reconstructed mesh has")
     merge_threshold: FloatProperty(
-        name="Skeleton Granularity (t_o)", default=0.95, min=0.5, max=0.999, precision=3,
+        name="Skeleton Granularity (t_o)", default=0.99, min=0.5, max=0.999, precision=3,
         description="Bones whose motion agrees above this cosine similarity merge; lower gives "
                     "fewer bones (the paper shows 0.99, 0.95, 0.90)")
     rest_prior: FloatProperty(

@@ -396,7 +396,7 @@ def _bundle_phase(name):
             raise InputError(f"unknown setting {{sorted(unknown)}}")
         _check(footage, masks)
         CALLS.append((name, dict(out=out, mesh_vertices=kwargs.get("mesh_vertices", 2000),
-                                 merge_threshold=kwargs.get("merge_threshold", 0.95),
+                                 merge_threshold=kwargs.get("merge_threshold", 0.99),
                                  rest_prior=kwargs.get("rest_prior", 0.0),
                                  texture=kwargs.get("texture"), limb_plane=kwargs.get("limb_plane"),
                                  midline_plane=kwargs.get("midline_plane"),

@@ -169,7 +169,7 @@ def body(c):
     c.check(not os.path.exists(os.path.join(tmp, "x.blend")), "no output from bad arguments")
     # The defaults repeat the library's (tests/native/test_cli.py pins the same numbers).
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
-    c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane) == (0.95, 10.0, 15.0, 0.0),
+    c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane) == (0.99, 10.0, 15.0, 0.0),
             f"t_o, texture, limb plane and midline plane (off) default to the library's: {a}")
     c.check(a.near_by_image is False and mod.settings(a).get("near_by_image") is False,
             f"near legs by image is off by default, as the library's: {mod.settings(a)}")

@@ -108,7 +108,7 @@ def parse(argv):
     p.add_argument("--flow", default="dis")
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("--mesh-vertices", type=int, default=2000)
-    p.add_argument("--merge-threshold", type=float, default=0.95, help="skeleton granularity t_o")
+    p.add_argument("--merge-threshold", type=float, default=0.99, help="skeleton granularity t_o")
     p.add_argument("--rest-prior", type=float, default=0.0,
                    help="hold each bone near its rest pose where the footage does not show it "
                         "move (0 = off)")

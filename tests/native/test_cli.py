@@ -277,10 +277,10 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     assert not (tmp_path / "neg").exists()
     # the texture term and the limb-plane prior are on by default, can be turned off, and a
     # negative weight is named. The defaults are the library's, which the add-on's panel and
-    # scripts/batch.py repeat (their tests pin the same numbers): t_o 0.95, texture 10, limb
+    # scripts/batch.py repeat (their tests pin the same numbers): t_o 0.99, texture 10, limb
     # plane 15, midline plane 0.
     assert meta["settings"]["texture"] == 10 and meta["settings"]["limb_plane"] == 15
-    assert meta["settings"]["merge_threshold"] == 0.95
+    assert meta["settings"]["merge_threshold"] == 0.99
     assert meta["settings"]["midline_plane"] == 0    # off by default, and set by its flag below
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
             "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0, "--midline-plane", 15)

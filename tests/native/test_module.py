@@ -181,8 +181,8 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
     assert settings["masks_from_box"] is False and settings["silhouette_loss"] == "huber 8"
     # the joint solve's texture term and limb-plane prior are on by default
     assert settings["texture"] > 0 and settings["limb_plane"] > 0
-    # and t_o is the library's 0.95, as the add-on and scripts/batch.py show it
-    assert settings["merge_threshold"] == 0.95
+    # and t_o is the library's 0.99, as the add-on and scripts/batch.py show it
+    assert settings["merge_threshold"] == 0.99
     # the add-on makes the masks with masks() first and says so when it runs the phases
     # (and here the texture term and the limb-plane prior are turned off by keyword)
     native.fine(str(frames), str(masks), str(tmp_path / "m"), epochs=1, threads=2, masks_from_box=True,

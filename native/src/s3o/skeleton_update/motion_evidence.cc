@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <numeric>
 #include <string>
 
 #include "s3o/articulation/bone_motion.h"
@@ -316,15 +317,38 @@ MotionEvidence remap_evidence(const MotionEvidence& ev, const std::vector<int>& 
   return out;
 }
 
-EdgeAgreement agreement_of(std::vector<double> cosines, double quantile) {
+EdgeAgreement agreement_of(std::vector<double> cosines, double quantile,
+                           std::vector<double> weights) {
+  const size_t n = cosines.size();
+  if (weights.empty()) weights.assign(n, 1.0);
+  if (weights.size() != n) throw InputError("the frames' similarities and weights differ in number");
+  for (double w : weights)
+    if (!(std::isfinite(w) && w > 0)) throw InputError("a frame's similarity weight is not positive");
+  // Sorted by cosine; ties keep the frames' order, so the result does not depend on the sort.
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t i, size_t j) { return cosines[i] < cosines[j]; });
   EdgeAgreement e;
-  std::sort(cosines.begin(), cosines.end());
-  e.frames = static_cast<int>(cosines.size());
-  if (!cosines.empty()) {
-    e.min_similarity = cosines.front();
-    e.similarity = cosines[static_cast<size_t>(quantile * (cosines.size() - 1))];
+  e.frames = static_cast<int>(n);
+  e.cosines.resize(n);
+  e.weights.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    e.cosines[k] = cosines[order[k]];
+    e.weights[k] = weights[order[k]];
   }
-  e.cosines = std::move(cosines);
+  if (n == 0) return e;
+  e.min_similarity = e.cosines.front();
+  // The smallest cosine whose running weight, from the lowest, exceeds `quantile` of the
+  // total: the quantile of the frames' distribution when each frame has its weight's share.
+  const double total = std::accumulate(e.weights.begin(), e.weights.end(), 0.0);
+  double run = 0;
+  size_t k = 0;
+  for (; k + 1 < n; ++k) {
+    run += e.weights[k];
+    if (run > quantile * total) break;
+  }
+  e.similarity = e.cosines[k];
   return e;
 }
 
@@ -339,7 +363,7 @@ std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,
     e.child = c;
     e.parent = model.skeleton.bones[c].parent;
     const int p = e.parent;
-    std::vector<double> cosines;
+    std::vector<double> cosines, weights;
     if (ev.measured[p] && ev.measured[c]) {
       for (int t = 0; t < ev.num_pairs(); ++t) {
         auto seen = [&](int b) {
@@ -360,6 +384,7 @@ std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,
           b -= Eigen::Vector2d(ev.root_flow_x(t, c) / wc, ev.root_flow_y(t, c) / wc);
           if (std::max(a.norm(), b.norm()) < gate) {
             cosines.push_back(1.0);  // both move with the body: together
+            weights.push_back(1.0);
             continue;
           }
         } else if (std::max(a.norm(), b.norm()) < gate) {
@@ -369,9 +394,12 @@ std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,
         const double denom = a.norm() * b.norm();
         const double cosine = denom > 1e-300 ? std::clamp(a.dot(b) / denom, -1.0, 1.0) : 0.0;
         cosines.push_back(cosine);
+        const double snr = std::max(a.norm(), b.norm()) / gate;  // >= 1 here
+        weights.push_back(options.merge_weight_by_motion ? snr * snr : 1.0);
       }
     }
-    EdgeAgreement a = agreement_of(std::move(cosines), options.merge_quantile);
+    EdgeAgreement a =
+        agreement_of(std::move(cosines), options.merge_quantile, std::move(weights));
     a.child = e.child;
     a.parent = e.parent;
     out.push_back(std::move(a));

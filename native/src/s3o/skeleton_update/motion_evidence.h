@@ -105,17 +105,27 @@ MotionEvidence remap_evidence(const MotionEvidence& evidence, const std::vector<
 // the frame's noise (max(min_motion, motion_noise_factor * noise)) they move together
 // (similarity 1); otherwise the cosine of their relative motions (one still relative to
 // the body and the other not: disagreement). Without it, the paper's cosine of the raw
-// F^B, frames without motion above the noise carrying no evidence.
+// F^B, frames without motion above the noise carrying no evidence. With
+// options.merge_weight_by_motion (default) a frame's cosine counts in the quantile by
+// (m / gate)^2, m the larger of the two motions compared and gate the frame's noise level
+// above: the error of a direction is about the noise over the motion, so a cosine of
+// motions barely above the noise is mostly noise, and its weight is its inverse variance.
+// Frames where both move with the body count 1.
 struct EdgeAgreement {
   int parent = -1, child = -1;
   double similarity = 1;      // its options.merge_quantile quantile (compared with t_o)
   double min_similarity = 1;  // its minimum (the paper's statistic)
   int frames = 0;             // frame pairs of evidence
   std::vector<double> cosines;  // the frames' similarities, ascending (frames of them)
+  std::vector<double> weights;  // each one's weight in the quantile, in the same order
 };
-// The agreement of the frame similarities `cosines` (any order): their count, minimum and
-// `quantile` quantile. parent and child are left unset.
-EdgeAgreement agreement_of(std::vector<double> cosines, double quantile);
+// The agreement of the frame similarities `cosines` (any order), each counting by its
+// weight (`weights`, positive, one per cosine; all 1 when empty): their count, minimum
+// and weighted `quantile` quantile, the smallest cosine whose running weight from the
+// lowest exceeds `quantile` of the total (with equal weights, sorted element
+// floor(quantile * n) when quantile * n is not whole). parent and child are left unset.
+EdgeAgreement agreement_of(std::vector<double> cosines, double quantile,
+                           std::vector<double> weights = {});
 // One entry per non-root bone (index c - 1 for bone c). Bones without measurements get
 // frames = 0.
 std::vector<EdgeAgreement> edge_agreement(const ArticulatedModel& model,

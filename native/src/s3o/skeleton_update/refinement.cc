@@ -50,9 +50,15 @@ std::vector<uint8_t> merge_edges(const ArticulatedModel& model,
         // The two sides witness one joint, so both sides' frames are pooled and judged
         // together: a side seen in few frames (the far leg, mostly hidden) counts for few,
         // and a side that clearly bends vetoes a merge that the other side barely allows.
-        std::vector<double> both = e.cosines;
+        std::vector<double> both = e.cosines, weights;
         both.insert(both.end(), m.cosines.begin(), m.cosines.end());
-        ok = qualifies(agreement_of(std::move(both), options.merge_quantile));
+        for (const EdgeAgreement* side : {&e, &m}) {  // an agreement made by hand may have no weights
+          if (side->weights.size() == side->cosines.size())
+            weights.insert(weights.end(), side->weights.begin(), side->weights.end());
+          else
+            weights.insert(weights.end(), side->cosines.size(), 1.0);
+        }
+        ok = qualifies(agreement_of(std::move(both), options.merge_quantile, std::move(weights)));
       }
     }
     out[i] = ok;

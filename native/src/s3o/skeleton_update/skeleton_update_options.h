@@ -44,8 +44,11 @@ struct SkeletonUpdateOptions {
   // Merging (t_o, the user's granularity control): a parent and child whose 2D motion
   // directions F^B (paper eq. 2) keep a cosine similarity above merge_threshold over the
   // frames of evidence become one bone. The paper shows 0.99, 0.95 and 0.90; lower merges
-  // more and gives coarser skeletons (never more bones: refinement.h).
-  double merge_threshold = 0.95;
+  // more and gives coarser skeletons (never more bones: refinement.h). The default is the
+  // finest of the three: with the frames weighted by their motion (merge_weight_by_motion)
+  // it gives five of the eight bench clips the figures that 0.95 gave them unweighted
+  // (docs/BENCHMARKS.md, granularity), while 0.95 and 0.90 now give coarser skeletons.
+  double merge_threshold = 0.99;
   // A frame pair is evidence for a parent-child pair when both are visible (visible skin
   // weight at least min_visible_weight and at least min_visible_fraction of the bone's
   // total) and at least one of them moves: its mean flow is at least min_motion pixels.
@@ -67,6 +70,15 @@ struct SkeletonUpdateOptions {
   // of the frames' similarities with t_o instead (0 is the paper's minimum; 0.1 ignores
   // the worst tenth of the frames).
   double merge_quantile = 0.1;
+  // Each frame's cosine counts in that quantile by (m / gate)^2, m the larger of the two
+  // motions compared and gate the frame's noise level above (frames where both move with
+  // the body count 1): a direction's error is about the noise over the motion, and the
+  // weight is the inverse of its variance. Unweighted, a rigid pair's worst tenth is its
+  // frames of least motion, the quantiles of real clips bunch below 0.95, and t_o barely
+  // acts (bones at t_o 0.99 / 0.95 / 0.90, s3o reconstruct --merge-threshold T: dog
+  // 18/18/15, horsejump-high 23/23/23; weighted: 18/15/13 and 23/19/17). false: every
+  // frame counts 1.
+  bool merge_weight_by_motion = true;
   // A pair (for merging) or a bone (for a new joint) with fewer frames of evidence is left
   // as it is (no evidence, no change).
   int min_evidence_frames = 3;

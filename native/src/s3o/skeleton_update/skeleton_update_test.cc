@@ -1,10 +1,11 @@
 // The skeleton update on constructed scenes with known answers: tubes around chains of
 // bones, posed by hand, with the exact optical flow of their posed meshes.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <random>
 #include <set>
-#include <array>
 
 #include <gtest/gtest.h>
 
@@ -280,6 +281,7 @@ TEST(SkeletonUpdateMerge, ThePapersRawCosineMergesThemToo) {
   SkeletonUpdateOptions o = quiet();
   o.merge_relative_to_root = false;
   o.merge_quantile = 0;  // the paper's minimum over the frames
+  o.merge_threshold = 0.95;  // and its middle t_o
   const MotionEvidence ev = measure_motion(m, footage, flow, o);
   EXPECT_GT(edge_agreement(m, ev, o)[1].similarity, 0.95);
   EXPECT_EQ(merge_bones(m, ev, o).model.skeleton.size(), 2);
@@ -297,6 +299,7 @@ TEST(SkeletonUpdateMerge, ALimbSwingingOnAFastBodyIsNotMergedIntoIt) {
   footage_of(m, &footage, &flow);
   SkeletonUpdateOptions raw = quiet();
   raw.merge_relative_to_root = false;
+  raw.merge_threshold = 0.95;
   const MotionEvidence ev = measure_motion(m, footage, flow, raw);
   // The raw flows point the same way (the run dominates): the paper's cosine would merge.
   EXPECT_GT(edge_agreement(m, ev, raw)[0].similarity, 0.95);
@@ -345,6 +348,94 @@ TEST(SkeletonUpdateMerge, LowerThresholdNeverGivesMoreBones) {
   }
 }
 
+TEST(SkeletonUpdateMerge, TheWeightedQuantileIsThePlainOneForEqualWeights) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int n = 1; n <= 41; n += 4)
+    for (double q : {0.0, 0.1, 0.25, 0.5, 0.9}) {
+      std::vector<double> c(n);
+      for (double& x : c) x = u(rng);
+      std::vector<double> sorted = c;
+      std::sort(sorted.begin(), sorted.end());
+      // The smallest k whose share of the frames, (k + 1) / n, exceeds q.
+      int k = 0;
+      while (k + 1 < n && !(k + 1 > q * n)) ++k;
+      const double plain = sorted[k];
+      EXPECT_EQ(agreement_of(c, q).similarity, plain) << "n " << n << " q " << q;
+      EXPECT_EQ(agreement_of(c, q, std::vector<double>(n, 7.5)).similarity, plain);
+      EXPECT_EQ(agreement_of(c, q).cosines, sorted);
+    }
+  // Ten frames, one bad: unweighted, the 10% quantile is the bad frame.
+  std::vector<double> c(10, 0.99);
+  c[3] = -0.8;
+  EXPECT_EQ(agreement_of(c, 0.05).similarity, -0.8);
+  EXPECT_EQ(agreement_of(c, 0.1).similarity, 0.99) << "one frame in ten is not more than 10%";
+  std::vector<double> w(10, 9.0);
+  w[3] = 1.0;  // the bad frame barely moved: it counts for little
+  const EdgeAgreement light = agreement_of(c, 0.1, w);
+  EXPECT_EQ(light.similarity, 0.99);
+  EXPECT_EQ(light.min_similarity, -0.8) << "the minimum is the paper's, unweighted";
+  EXPECT_EQ(light.frames, 10);
+  EXPECT_EQ(light.weights.front(), 1.0) << "weights follow their cosines into the sorted order";
+  w.assign(10, 1.0);
+  w[3] = 5.0;  // the bad frame moved most: it decides
+  EXPECT_EQ(agreement_of(c, 0.1, w).similarity, -0.8);
+  EXPECT_THROW(agreement_of(c, 0.1, std::vector<double>(9, 1.0)), InputError);
+  w[3] = 0;
+  EXPECT_THROW(agreement_of(c, 0.1, w), InputError);
+  EXPECT_EQ(agreement_of({}, 0.1).frames, 0);
+}
+
+// Evidence for a chain of two bones over `pairs` frame pairs where each bone moves by
+// (x, y) relative to the body (root_flow zero) with unit visible weight and noise 1.
+MotionEvidence two_bone_evidence(const std::vector<std::array<double, 4>>& motion) {
+  const int P = static_cast<int>(motion.size());
+  MotionEvidence ev;
+  ev.flow_x = ev.flow_y = ev.root_flow_x = ev.root_flow_y = Eigen::MatrixXd::Zero(P, 2);
+  ev.visible_weight = Eigen::MatrixXd::Constant(P, 2, 10.0);
+  ev.length_log_ratio = Eigen::MatrixXd::Zero(P, 2);
+  ev.length_valid = Eigen::MatrixXi::Zero(P, 2);
+  ev.noise = Eigen::VectorXd::Ones(P);
+  ev.total_weight = Eigen::VectorXd::Constant(2, 10.0);
+  ev.measured = {1, 1};
+  for (int t = 0; t < P; ++t) {  // flows are weight-summed: mean flow times visible weight
+    ev.flow_x(t, 0) = 10 * motion[t][0];
+    ev.flow_y(t, 0) = 10 * motion[t][1];
+    ev.flow_x(t, 1) = 10 * motion[t][2];
+    ev.flow_y(t, 1) = 10 * motion[t][3];
+  }
+  return ev;
+}
+
+TEST(SkeletonUpdateMerge, FramesCountByHowClearlyTheBonesMove) {
+  const ArticulatedModel m = chain_model(2, 2);
+  SkeletonUpdateOptions o = quiet();
+  // A rigid pair swinging together by 6 pixels in 16 frames; in 4 frames they barely move
+  // (1.2 pixels against noise 1) and the flow's noise points them apart.
+  std::vector<std::array<double, 4>> together(16, {6, 0, 6, 0.5});
+  for (int k = 0; k < 4; ++k) together.push_back({1.2, 0, -1.2, 0.1});
+  const MotionEvidence a = two_bone_evidence(together);
+  const EdgeAgreement weighted = edge_agreement(m, a, o)[0];
+  EXPECT_EQ(weighted.frames, 20);
+  EXPECT_GT(weighted.similarity, 0.99);
+  EXPECT_NEAR(weighted.weights.back(), 36.25, 1e-9) << "(|(6, 0.5)| pixels / noise 1)^2";
+  EXPECT_NEAR(weighted.weights.front(), 1.45, 1e-9) << "|(-1.2, 0.1)|^2";
+  EXPECT_EQ(merge_bones(m, a, o).model.skeleton.size(), 1);
+  SkeletonUpdateOptions plain = o;
+  plain.merge_weight_by_motion = false;
+  const EdgeAgreement unweighted = edge_agreement(m, a, plain)[0];
+  EXPECT_LT(unweighted.similarity, -0.9) << "unweighted, the still frames veto";
+  EXPECT_EQ(unweighted.weights, std::vector<double>(20, 1.0));
+  EXPECT_EQ(merge_bones(m, a, plain).model.skeleton.size(), 2);
+  // A pair that bends against each other whenever it clearly moves stays two bones, though
+  // most of its frames of small motion agree.
+  std::vector<std::array<double, 4>> bending(16, {1.2, 0, 1.2, 0});
+  for (int k = 0; k < 4; ++k) bending.push_back({6, 0, -3, 5});
+  const MotionEvidence b = two_bone_evidence(bending);
+  EXPECT_LT(edge_agreement(m, b, o)[0].similarity, 0.0);
+  EXPECT_EQ(merge_bones(m, b, o).model.skeleton.size(), 2);
+}
+
 // A body with two mirrored legs of two bones each: root, legL, legR, footL, footR.
 ArticulatedModel two_legged() {
   Skeleton s;
@@ -361,6 +452,7 @@ ArticulatedModel two_legged() {
 TEST(SkeletonUpdateMerge, MirroredEdgesDecideTogether) {
   const ArticulatedModel m = two_legged();
   SkeletonUpdateOptions o;
+  o.merge_threshold = 0.95;
   // Edges of bones 1..4; edge c - 1 gets n frames of evidence at similarity v.
   std::vector<EdgeAgreement> a(4);
   auto set = [&](int c, double v, int n) {

@@ -16,7 +16,7 @@ ORDER = 30
 
 # Two real clips and the rendered one with a captured mesh (--clips replaces them).
 CLIPS = ["dog", "horsejump-high", "horse-gallop"]
-THRESHOLDS = [("t_o 0.99", "0.99"), ("t_o 0.95 (default)", "0.95"), ("t_o 0.90", "0.90")]
+THRESHOLDS = [("t_o 0.99 (default)", "0.99"), ("t_o 0.95", "0.95"), ("t_o 0.90", "0.90")]
 SETTINGS = ([(label, ["--merge-threshold", t]) for label, t in THRESHOLDS]
             + [("no M-step", ["--no-skeleton-update"])])
 
