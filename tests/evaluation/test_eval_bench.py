@@ -114,6 +114,7 @@ def test_a_whole_run_writes_the_table(tmp_path):
     assert col["fine s"] == "1.5" and float(col["peak MB"]) > 0
     assert col["epochs (settled)"] == "3 (M-step 2)"  # from the summary the CLI printed last
     assert col["F@2%"] == col["F@2% each frame"] == "—"  # the plate has no true mesh
+    assert col["CD-J2J"] == col["CD-J2J each frame"] == "—"  # nor a true skeleton
     r = run([PY, REPO / "scripts" / "bench", "--only", "nosuch", "--out", tmp_path / "BENCH.md"])
     assert r.returncode == 2 and "nosuch" in r.stderr
 

@@ -4,6 +4,7 @@ import pytest
 
 import eval_scenes as scenes
 from s3o_eval import metrics, surface
+from s3o_eval.errors import InputError
 from s3o_eval.evaluation import evaluate
 from s3o_eval.synthetic import write_bundle
 
@@ -140,6 +141,23 @@ def test_skeleton_metrics():
     r = metrics.skeleton_metrics(true[:, :9], true, 1.0)
     d = np.linalg.norm(true[:, 9:10] - true[:, :9], axis=2).min(1)
     assert r["CD-J2J"] == pytest.approx(np.mean(0.5 * d / 10))
+
+
+def test_skeleton_metrics_with_a_similarity_per_frame_leave_out_where_the_model_stands():
+    rng = np.random.default_rng(2)
+    true = np.stack([rng.uniform(-1, 1, (8, 3)) * 3 for _ in range(2)])
+    # the right joints in each frame, but frame 1 placed, turned and scaled otherwise
+    R = scenes.rotation((0, 0, 1), 40)
+    pred = np.stack([true[0], 2.0 * true[1] @ R.T + [1.0, -0.5, 0.2]])
+    undo = [(1.0, np.eye(3), np.zeros(3)), (0.5, R.T, -0.5 * np.array([1.0, -0.5, 0.2]) @ R)]
+    assert metrics.skeleton_metrics(pred, true, 2.0)["CD-J2J"] > 0.1
+    assert metrics.skeleton_metrics(pred, true, 2.0, undo)["CD-J2J"] == pytest.approx(0.0, abs=1e-12)
+    # a wrong articulation stays wrong, however each frame is aligned
+    bent = pred.copy()
+    bent[:, 3] += [0.4, 0, 0]
+    assert metrics.skeleton_metrics(bent, true, 2.0, undo)["CD-J2J"] > 0.005
+    with pytest.raises(InputError, match="1 alignments for 2 frames"):
+        metrics.skeleton_metrics(pred, true, 2.0, undo[:1])
 
 
 def test_true_joint_error_is_each_true_joints_distance_to_the_nearest_predicted():

@@ -99,6 +99,7 @@ def test_the_ground_truth_is_a_perfect_bundle(creature_clip, tmp_path):
     r = run([PY, REPO / "scripts" / "evaluate", b, creature_clip, "--frame-aligned", "--samples", "500"])
     assert r.returncode == 0, r.stderr
     assert "each frame aligned on its own: Chamfer 0.00 %, F@2% 100.0 %" in r.stdout, r.stdout
+    assert "CD-J2J each frame aligned on its own: 0.000" in r.stdout, r.stdout
     far = [ln for ln in r.stdout.splitlines() if ln.startswith("  farthest true joints ")]
     assert len(far) == 1 and far[0].count(" 0.000") == 3, r.stdout
 

@@ -62,6 +62,8 @@ def main(argv=None):
         if "CD-J2J" in out:
             lines.append(f"  CD-J2J  {_fmt(out['CD-J2J'], 3)} of the body length; joints {out['joints']} "
                          f"(true {out['joints_true']}), bones {out.get('bones')} (true {out.get('bones_true')})")
+            if "CD-J2J_frame_aligned" in out:
+                lines.append(f"  CD-J2J each frame aligned on its own: {_fmt(out['CD-J2J_frame_aligned'], 3)}")
             far = sorted(out.get("true_joint_error", {}).items(), key=lambda kv: -kv[1])[:3]
             if far:
                 lines.append("  farthest true joints " + ", ".join(f"{n} {e:.3f}" for n, e in far))

@@ -25,7 +25,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     mean distance, fraction of the body length). zero: the no-motion baseline, needing no
     bundle (its "mIoU" is that of the first frame's mask held still). frame_aligned: also
     "Chamfer_frame_aligned", "F@2%_frame_aligned" and its per-frame list, each frame aligned
-    on its own (metrics.frame_aligned_fscore; about one more pass of the Chamfer's time)."""
+    on its own (metrics.frame_aligned_fscore; about one more pass of the Chamfer's time), and
+    with a true skeleton "CD-J2J_frame_aligned", the joints under those same alignments: the
+    articulation without where the model stands in each frame."""
     t0 = time.monotonic()
     data = read_data(data_path)
     W, H = data.size
@@ -80,15 +82,17 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
         out["PCK-T"] = None
         out["pairs_keypoints"] = 0
     gt = data.groundtruth
-    sim = None
+    sim = frame_sims = None
     if gt is not None and not zero:
         r = metrics.chamfer_fscore(b.posed_vertices, b.faces, gt.posed_vertices, gt.faces, samples=samples, seed=seed)
         sim = r.pop("alignment")
         out.update(r)
         out["alignment_scale"] = float(sim[0])
         if frame_aligned:
-            out.update(metrics.frame_aligned_fscore(b.posed_vertices, b.faces, gt.posed_vertices, gt.faces,
-                                                    samples=samples, seed=seed))
+            each = metrics.frame_aligned_fscore(b.posed_vertices, b.faces, gt.posed_vertices, gt.faces,
+                                                samples=samples, seed=seed)
+            frame_sims = each.pop("alignments")
+            out.update(each)
     if b is not None:
         out["bones"] = len(b.bones)
     if gt is not None and gt.joints is not None:
@@ -99,6 +103,8 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             body = float(sk.get("body_length") or 0) or float(np.ptp(gt.posed_vertices[0], axis=0).max())
             pj = metrics.bundle_joints(b.bones, b.bone_transforms)
             out.update(metrics.skeleton_metrics(pj, gt.joints, body, sim))
+            if frame_sims is not None:
+                out["CD-J2J_frame_aligned"] = metrics.skeleton_metrics(pj, gt.joints, body, frame_sims)["CD-J2J"]
             names = sk.get("joints")
             if not (isinstance(names, list) and len(names) == gt.joints.shape[1]):
                 names = [str(j) for j in range(gt.joints.shape[1])]

@@ -272,14 +272,16 @@ def frame_aligned_fscore(pred_V, pred_F, gt_V, gt_F, samples=2000, seed=0):
     where the model stands, how large it is and how it turns from frame to frame. This one
     counts only each frame's posed shape: a model whose legs are right but whose placement
     drifts scores high here and low there. Shapes as chamfer_fscore. Returns
-    {"Chamfer_frame_aligned", "F@2%_frame_aligned" (means, percent), "F@2%_frame_aligned_per_frame"}."""
+    {"Chamfer_frame_aligned", "F@2%_frame_aligned" (means, percent), "F@2%_frame_aligned_per_frame",
+    "alignments" (each frame's similarity (s, R, t), for skeleton_metrics)}."""
     pred_V = np.asarray(pred_V, np.float64)
     gt_V = np.asarray(gt_V, np.float64)
     per = [chamfer_fscore(pred_V[t:t + 1], pred_F, gt_V[t:t + 1], gt_F, samples=samples, seed=seed)
            for t in range(gt_V.shape[0])]
     return {"Chamfer_frame_aligned": float(np.mean([r["Chamfer"] for r in per])),
             "F@2%_frame_aligned": float(np.mean([r["F@2%"] for r in per])),
-            "F@2%_frame_aligned_per_frame": [r["F@2%"] for r in per]}
+            "F@2%_frame_aligned_per_frame": [r["F@2%"] for r in per],
+            "alignments": [r["alignment"] for r in per]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -307,14 +309,20 @@ def bundle_joints(bones, G, merge=1e-3):
 
 def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     """CD-J2J per frame as a fraction of body_length, after the similarity `sim` (from the mesh
-    alignment) is applied to the predicted joints. pred (T, P, 3), true (T, J, 3).
+    alignment) is applied to the predicted joints; `sim` may also be a list of T similarities,
+    one per frame (frame_aligned_fscore's "alignments"), which leaves out where the model
+    stands and how it turns in each frame and keeps its articulation. pred (T, P, 3), true (T, J, 3).
     "true_joint_error" (J,): each true joint's mean distance over the frames to the nearest
     predicted joint, also a fraction of body_length."""
     if not body_length > 0:
         raise InputError("groundtruth/skeleton.json: body_length must be positive.")
     if pred_joints.shape[1] == 0:
         raise InputError("the bundle's skeleton has no joints.")
-    if sim is not None:
+    if isinstance(sim, list):
+        if len(sim) != pred_joints.shape[0]:
+            raise InputError(f"{len(sim)} alignments for {pred_joints.shape[0]} frames of joints.")
+        pred_joints = np.stack([apply_similarity(p, s) for p, s in zip(pred_joints, sim)])
+    elif sim is not None:
         pred_joints = np.stack([apply_similarity(p, sim) for p in pred_joints])
     # d[t, j, p]: true joint j to predicted joint p in frame t. A frame's CD-J2J is the mean
     # distance from each true joint to the nearest predicted one and back, halved; each true

@@ -47,7 +47,8 @@ def run(args):
     phase_keys.sort(key=lambda k: (KNOWN_PHASES.index(k) if k in KNOWN_PHASES else len(KNOWN_PHASES), k))
     header = (["clip", "frames", "status"] + [k.replace("_s", " s") for k in phase_keys] +
               ["total s", "peak MB", "mIoU", "PCK-T", "no motion", "paper S3O PCK-T", "Chamfer %diag", "F@2%",
-               "F@2% each frame", "bones (true)", "CD-J2J", "legs ≥2 bones", "epochs (settled)"])
+               "F@2% each frame", "bones (true)", "CD-J2J", "CD-J2J each frame", "legs ≥2 bones",
+               "epochs (settled)"])
     for clip, run, base, ev, status in results:
         ev = ev or {}
         base = base or {}
@@ -67,7 +68,8 @@ def run(args):
                     + [fmt(run.wall_s if run and run.steps else None), fmt(run.peak_mb if run and run.steps else None, 0),
                        fmt(ev.get("mIoU"), 3), fmt(ev.get("PCK-T")), fmt(base.get("PCK-T")),
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
-                       fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3), legs, epochs])
+                       fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3),
+                       fmt(ev.get("CD-J2J_frame_aligned"), 3), legs, epochs])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
@@ -85,9 +87,11 @@ def run(args):
   number for number. F@2% each frame: the same with each frame aligned on its own
   (`scripts/evaluate --frame-aligned`), the posed shape apart from where the model stands and
   how large it is. CD-J2J: mean true-joint to nearest predicted joint and back, halved, over
-  the body length; bones: predicted (true). legs ≥2 bones: of the true legs, how many the
-  learned skeleton gives at least two bones (in brackets, each leg's count: the predicted leaf
-  nearest its foot tip and its ancestors up to the first branch; `metrics.leg_bones`).
+  the body length; CD-J2J each frame: the same under each frame's own alignment, the
+  skeleton's articulation apart from where the model stands; bones: predicted (true).
+  legs ≥2 bones: of the true legs, how many the learned skeleton gives at least two bones
+  (in brackets, each leg's count: the predicted leaf nearest its foot tip and its ancestors up
+  to the first branch; `metrics.leg_bones`).
 - epochs (settled): the E-steps the fine phase ran, and the M-step after which the skeleton
   stopped changing (no bone added, removed or re-parented, no joint moved by more than 1% of
   its extent), which ends the alternation after one more E-step; "no": it still changed at
