@@ -311,7 +311,7 @@ def skeleton_metrics(pred_joints, true_joints, body_length, sim=None):
     """CD-J2J per frame as a fraction of body_length, after the similarity `sim` (from the mesh
     alignment) is applied to the predicted joints; `sim` may also be a list of T similarities,
     one per frame (frame_aligned_fscore's "alignments"), which leaves out where the model
-    stands and how it turns in each frame and keeps its articulation. pred (T, P, 3), true (T, J, 3).
+    stands, how it turns and how large it is in each frame, and keeps its articulation. pred (T, P, 3), true (T, J, 3).
     "true_joint_error" (J,): each true joint's mean distance over the frames to the nearest
     predicted joint, also a fraction of body_length."""
     if not body_length > 0:

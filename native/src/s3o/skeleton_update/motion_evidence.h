@@ -105,12 +105,8 @@ MotionEvidence remap_evidence(const MotionEvidence& evidence, const std::vector<
 // the frame's noise (max(min_motion, motion_noise_factor * noise)) they move together
 // (similarity 1); otherwise the cosine of their relative motions (one still relative to
 // the body and the other not: disagreement). Without it, the paper's cosine of the raw
-// F^B, frames without motion above the noise carrying no evidence. With
-// options.merge_weight_by_motion (default) a frame's cosine counts in the quantile by
-// (m / gate)^2, m the larger of the two motions compared and gate the frame's noise level
-// above: the error of a direction is about the noise over the motion, so a cosine of
-// motions barely above the noise is mostly noise, and its weight is its inverse variance.
-// Frames where both move with the body count 1.
+// F^B, frames without motion above the noise carrying no evidence. Each frame's cosine
+// carries its weight in the quantile (SkeletonUpdateOptions::merge_weight_by_motion).
 struct EdgeAgreement {
   int parent = -1, child = -1;
   double similarity = 1;      // its options.merge_quantile quantile (compared with t_o)
