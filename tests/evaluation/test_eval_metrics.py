@@ -62,6 +62,34 @@ def test_iou_of_empty_masks_is_one():
     assert metrics.iou(z, z) == 1.0
 
 
+def test_mask_pieces_counts_the_parts_a_bar_cuts_apart_and_ignores_specks():
+    m = np.zeros((40, 60), bool)
+    m[10:30, 10:50] = True
+    assert metrics.mask_pieces(m) == 1
+    m[:, 28:32] = False                                # a post in front of the subject
+    assert metrics.mask_pieces(m) == 2
+    m[0, 0] = True                                     # one pixel: under 1 % of the area
+    assert metrics.mask_pieces(m) == 2
+    assert metrics.mask_pieces(np.zeros((4, 4), bool)) == 0
+
+
+def test_the_frames_whose_true_mask_is_cut_are_reported_apart(plate, tmp_path):
+    import cv2
+    from s3o_eval.io import load_mask, read_data
+    data, V, F = plate
+    path = read_data(str(data)).mask_path(2)
+    m = load_mask(path).copy()
+    xs = np.nonzero(m.any(axis=0))[0]
+    m[:, xs[len(xs) // 2] - 1:xs[len(xs) // 2] + 2] = False   # frame 2's mask cut in two
+    cv2.imwrite(path, m.astype(np.uint8) * 255)
+    write_bundle(tmp_path / "b", V, F, scenes.K)
+    out = evaluate(str(tmp_path / "b"), str(data))
+    assert out["mask_pieces_per_frame"] == [1, 1, 2, 1, 1, 1]
+    assert out["frames_whole_mask"] == len(OFFSETS) - 1
+    assert out["mIoU_whole_mask"] == 1.0                # the model is right where the mask is whole
+    assert out["mIoU"] < 1.0 and out["IoU_per_frame"][2] < 1.0
+
+
 def test_chamfer_of_identical_meshes_is_zero_and_f_score_100():
     V, F = scenes.uv_sphere(centre=(0, 0, 5))
     seq = np.stack([V, V + [0.1, 0, 0]])

@@ -46,6 +46,9 @@ def main(argv=None):
         lines = [f"{out['data']}: {out['frames']} frames ({out['mode']})",
                  f"  PCK-T   {_fmt(out.get('PCK-T'))} % over {out['pairs_keypoints']} keypoint transfers",
                  f"  mIoU    {_fmt(out.get('mIoU'), 3)} (worst frame {_fmt(out.get('IoU_min'), 3)})"]
+        if out["frames_whole_mask"] < out["frames"]:
+            lines[-1] += (f"; {_fmt(out['mIoU_whole_mask'], 3)} over the {out['frames_whole_mask']} frames "
+                          f"whose true mask is in one piece")
         per = out.get("PCK-T_per_keypoint") or {}
         if per:
             worst = sorted(per.items(), key=lambda kv: (kv[1]["PCK-T"], int(kv[0])))[:5]

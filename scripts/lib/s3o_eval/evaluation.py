@@ -15,7 +15,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
     "PCK-T_per_keypoint" (metrics.pck_t_per_keypoint), "PCK-T_by_distance"
-    (metrics.pck_t_by_distance), "mIoU", "IoU_min", "IoU_per_frame" and, where groundtruth/
+    (metrics.pck_t_by_distance), "mIoU", "IoU_min", "IoU_per_frame", "mask_pieces_per_frame" (metrics.mask_pieces of
+    each true mask), "frames_whole_mask" and "mIoU_whole_mask" (the frames whose true mask is in
+    one piece, None when none is) and, where groundtruth/
     has the truth, "Chamfer" and "F@2%" (percent of the true bounding-box diagonal),
     "alignment_scale", and for a true skeleton "CD-J2J" (fraction of the body length),
     "true_joint_error" ({joint name of skeleton.json: its mean distance to the nearest
@@ -69,6 +71,11 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     out["mIoU"] = float(np.mean(ious))
     out["IoU_min"] = float(np.min(ious))
     out["IoU_per_frame"] = [float(x) for x in ious]
+    pieces = [metrics.mask_pieces(mask(t)) for t in range(T)]
+    whole = [t for t in range(T) if pieces[t] == 1]
+    out["mask_pieces_per_frame"] = pieces
+    out["frames_whole_mask"] = len(whole)
+    out["mIoU_whole_mask"] = float(np.mean([ious[t] for t in whole])) if whole else None
     pck = None
     if data.annotations:
         pck = metrics.pck_t(data.annotations, lambda i: float(mask(i).sum()),

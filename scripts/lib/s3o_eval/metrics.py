@@ -127,6 +127,19 @@ def iou(pred, gt):
     return float(np.logical_and(pred, gt).sum() / u) if u else 1.0
 
 
+def mask_pieces(mask, min_fraction=0.01):
+    """Pieces (8-connected) of a boolean mask that hold at least `min_fraction` of its area
+    each: 1 for a subject seen whole, more where something in front of it (a post, a trunk)
+    cuts it in two, 0 for an empty mask. A model of the whole subject cannot match a cut
+    mask, so the evaluator reports the IoU of the frames in one piece apart."""
+    import cv2  # as io.load_mask: only when needed
+    m = np.ascontiguousarray(mask, dtype=np.uint8)
+    _, _, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    total = int(areas.sum())
+    return int((areas >= min_fraction * total).sum()) if total else 0
+
+
 # ---------------------------------------------------------------------------------------------
 # 3D: similarity alignment, Chamfer, F-score
 
