@@ -61,6 +61,8 @@ void PhaseOptions::Check() const {
   } catch (const InputError& e) {
     throw InputError(std::string("box_mask_silhouette_loss: ") + e.what());
   }
+  require(box_mask_outside >= 0 && box_mask_outside <= 1,
+          "box_mask_outside must be between 0 and 1 (a factor on the fine phase's outside weight)");
   require(!out.empty(), "no output folder was given (--out)");
 }
 
@@ -77,6 +79,8 @@ FineOptions effective_fine(const PhaseOptions& options) {
   if (options.masks_from_box) {
     fine.energy.silhouette_loss = options.box_mask_silhouette_loss;
     fine.tracking.energy.silhouette_loss = options.box_mask_silhouette_loss;
+    fine.energy.outside *= options.box_mask_outside;
+    fine.tracking.energy.outside *= options.box_mask_outside;
   }
   return fine;
 }
@@ -119,6 +123,7 @@ json phase_settings(const PhaseOptions& o) {
   s["midline_plane"] = o.fine.energy.midline_plane;
   s["upsample_epoch"] = o.upsample_epoch;
   s["aim_leaves"] = o.learn_skeleton && o.skeleton_update.aim_leaves;
+  if (o.masks_from_box) s["box_mask_outside"] = o.box_mask_outside;
   return s;
 }
 

@@ -47,12 +47,20 @@ struct PhaseOptions {
   // masks keep the Huber loss, which measures better on them.
   bool masks_from_box = false;
   LossOptions box_mask_silhouette_loss{"cauchy", 8.0};
+  // With masks made from a box, the fine phase's push on the mesh outside the mask
+  // (EnergyOptions::outside, tracking and joint solve) is scaled by this. Such masks lose
+  // more than they take (dog's dark far legs), and at full weight the push presses the
+  // model's legs into the body where the mask lost them. Dog end to end at 1800 / 2000 /
+  // 2200 vertices: PCK-T 69.9 / 68.6 / 62.9 at 1, 71.2 / 71.5 / 64.4 at 0.5
+  // (docs/BENCHMARKS.md, segmentation section). Between 0 and 1.
+  double box_mask_outside = 0.5;
 
   void Check() const;            // throws InputError naming the setting at fault
 };
 
 // The options the coarse fit and the fine phase run with: PhaseOptions' own, with the
-// silhouette loss of masks made from a box (masks_from_box) and the thread count set.
+// silhouette loss and the fine phase's outside weight of masks made from a box
+// (masks_from_box) and the thread count set.
 CoarseFitOptions effective_coarse_fit(const PhaseOptions& options);
 FineOptions effective_fine(const PhaseOptions& options);
 

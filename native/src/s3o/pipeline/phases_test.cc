@@ -46,9 +46,20 @@ TEST(Phases, MasksFromABoxUseTheirLossInEveryFit) {
   const FineOptions fine = effective_fine(o);
   expect_loss(fine.energy.silhouette_loss, "soft_l1", 5.0);
   expect_loss(fine.tracking.energy.silhouette_loss, "soft_l1", 5.0);
-  // Nothing else of the energy changes.
+  // The fine phase's push on the mesh outside the mask is scaled; nothing else changes.
+  EXPECT_DOUBLE_EQ(fine.energy.outside, o.box_mask_outside * o.fine.energy.outside);
+  EXPECT_DOUBLE_EQ(fine.tracking.energy.outside, o.box_mask_outside * o.fine.tracking.energy.outside);
+  EXPECT_LT(fine.energy.outside, o.fine.energy.outside);
+  EXPECT_DOUBLE_EQ(effective_coarse_fit(o).energy.outside, o.coarse_fit.energy.outside);
   EXPECT_EQ(fine.energy.flow_loss.type, o.fine.energy.flow_loss.type);
+  EXPECT_DOUBLE_EQ(fine.energy.coverage, o.fine.energy.coverage);
+}
+
+TEST(Phases, GivenMasksKeepTheOutsideWeight) {
+  const PhaseOptions o = options_with_threads(2);
+  const FineOptions fine = effective_fine(o);
   EXPECT_DOUBLE_EQ(fine.energy.outside, o.fine.energy.outside);
+  EXPECT_DOUBLE_EQ(fine.tracking.energy.outside, o.fine.tracking.energy.outside);
 }
 
 TEST(Phases, TheMaskSourceIsPartOfTheSettings) {
@@ -60,6 +71,23 @@ TEST(Phases, TheMaskSourceIsPartOfTheSettings) {
   EXPECT_EQ(box["masks_from_box"], true);
   EXPECT_EQ(box["silhouette_loss"], "cauchy 8");
   EXPECT_NE(given["silhouette_loss"], box["silhouette_loss"]);
+  // The outside factor keys the box runs' results, and only theirs.
+  EXPECT_FALSE(given.contains("box_mask_outside"));
+  o.box_mask_outside = 0.25;
+  EXPECT_NE(phase_settings(o), box);
+}
+
+TEST(Phases, AnOutsideFactorOutOfRangeIsNamed) {
+  PhaseOptions o = options_with_threads(2);
+  for (const double bad : {-0.1, 1.5}) {
+    o.box_mask_outside = bad;
+    try {
+      o.Check();
+      FAIL() << "box_mask_outside " << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("box_mask_outside"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Phases, ABadBoxMaskLossIsNamed) {
