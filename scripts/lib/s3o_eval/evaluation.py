@@ -15,10 +15,10 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
     "PCK-T_per_keypoint" (metrics.pck_t_per_keypoint), "PCK-T_by_distance"
-    (metrics.pck_t_by_distance), "mIoU", "IoU_min", "IoU_per_frame", "mask_pieces_per_frame" (metrics.mask_pieces of
-    each true mask), "frames_whole_mask" and "mIoU_whole_mask" (the frames whose true mask is in
-    one piece, None when none is) and, where groundtruth/
-    has the truth, "Chamfer" and "F@2%" (percent of the true bounding-box diagonal),
+    (metrics.pck_t_by_distance), "mIoU", "IoU_min", "IoU_per_frame", "mask_pieces_per_frame"
+    (metrics.mask_pieces of each true mask), "frames_whole_mask" and "mIoU_whole_mask" (the
+    frames whose true mask is in one piece; None when none is) and, where groundtruth/ has the
+    truth, "Chamfer" and "F@2%" (percent of the true bounding-box diagonal),
     "alignment_scale", and for a true skeleton "CD-J2J" (fraction of the body length),
     "true_joint_error" ({joint name of skeleton.json: its mean distance to the nearest
     predicted joint, fraction of the body length}), "joints", "joints_true", "bones",
