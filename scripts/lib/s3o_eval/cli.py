@@ -4,10 +4,12 @@ import json
 import sys
 
 from .errors import InputError
+from .motion import JUMP_DEGREES
 
 USAGE = """Evaluate a reconstruction bundle on a data folder (DAVIS layout, optionally with the
-groundtruth/ folder of scripts/render_groundtruth): PCK-T and silhouette IoU always, Chamfer
-and F@2% where there is a true mesh, CD-J2J and joint counts where there is a true skeleton."""
+groundtruth/ folder of scripts/render_groundtruth): PCK-T and silhouette IoU always, the
+model's motion against the footage's optical flow and its bone jumps, Chamfer and F@2% where
+there is a true mesh, CD-J2J and joint counts where there is a true skeleton."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,6 +58,16 @@ def main(argv=None):
         bands = out.get("PCK-T_by_distance") or {}
         if bands:
             lines.insert(3, "  frames apart " + ", ".join(f"{k} {v['PCK-T']:.0f} %" for k, v in bands.items()))
+        if out.get("flow_error") is not None:
+            per = out["flow_error_per_pair"]
+            worst = sorted((e, t) for t, e in enumerate(per) if e is not None)[::-1][:3]
+            lines.append(f"  flow    the surface lands {_fmt(out['flow_error'], 2)} px from the footage's flow "
+                         f"(median over {sum(e is not None for e in per)} frame pairs; the flow moves "
+                         f"{_fmt(out['flow_magnitude'], 2)} px); worst "
+                         + ", ".join(f"{t}>{t + 1} {e:.1f}" for e, t in worst))
+        if "bone_jumps" in out:
+            lines.append(f"  jumps   {out['bone_jumps']} of {out['bone_steps']} bone steps turn over {JUMP_DEGREES:.0f} degrees "
+                         f"in one frame")
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")

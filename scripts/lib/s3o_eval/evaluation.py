@@ -6,11 +6,13 @@ import numpy as np
 
 from . import metrics
 from .errors import InputError
-from .io import load_mask, read_bundle, read_data
+from .io import load_mask, read_bundle, read_data, read_frame
+from .motion import bone_jumps, flow_agreement
 from .raster import rasterize
 
 
-def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0, frame_aligned=False):
+def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0, frame_aligned=False,
+             flow=True):
     """Returns the result object `scripts/evaluate --json` prints.
 
     Keys: "data", "frames", "PCK-T" (percent; None without keypoints), "pairs_keypoints",
@@ -29,7 +31,11 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     "Chamfer_frame_aligned", "F@2%_frame_aligned" and its per-frame list, each frame aligned
     on its own (metrics.frame_aligned_fscore; about one more pass of the Chamfer's time), and
     with a true skeleton "CD-J2J_frame_aligned", the joints under those same alignments: the
-    articulation without where the model stands in each frame."""
+    articulation without where the model stands in each frame. flow (with a bundle, where the
+    data has its frames): "flow_error", "flow_error_per_pair" and "flow_magnitude" (original
+    pixels: how far the posed surface lands from where the footage's optical flow carries it,
+    motion.flow_agreement); with bone transforms always "bone_jumps", "bone_steps" and
+    "bone_jump_frames" (motion.bone_jumps)."""
     t0 = time.monotonic()
     data = read_data(data_path)
     W, H = data.size
@@ -61,8 +67,11 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             raise InputError(f"{os.path.join(bundle_path, 'reconstruction.json')} says image_size {size}, "
                              f"the masks of {data_path} are {W}x{H}.")
         ious = []
+        seen = []  # the vertices of the rendered faces, per frame, for the flow agreement
         for t in range(T):
             fid, bary, _ = rasterize(b.posed_vertices[t], b.faces, b.intrinsics[t], W, H)
+            if flow:
+                seen.append(np.unique(b.faces[fid[fid >= 0]]))
             if t in ann_frames:
                 rasters[t] = (fid, bary)
             if pictures:
@@ -102,6 +111,11 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             out.update(each)
     if b is not None:
         out["bones"] = len(b.bones)
+        if b.bone_transforms is not None:
+            out.update(bone_jumps(b.bone_transforms))
+        if flow and data.frames is not None and T > 1:
+            out.update(flow_agreement(b.posed_vertices, b.intrinsics, seen.__getitem__,
+                                      lambda t: read_frame(data, t), lambda t: mask(t) > 0))
     if gt is not None and gt.joints is not None:
         sk = gt.skeleton or {}
         out["bones_true"] = len(sk.get("bones", [])) or None

@@ -48,7 +48,7 @@ def run(args):
     header = (["clip", "frames", "status"] + [k.replace("_s", " s") for k in phase_keys] +
               ["total s", "peak MB", "mIoU", "PCK-T", "no motion", "paper S3O PCK-T", "Chamfer %diag", "F@2%",
                "F@2% each frame", "bones (true)", "CD-J2J", "CD-J2J each frame", "legs ≥2 bones",
-               "epochs (settled)"])
+               "epochs (settled)", "off the flow px", "bone jumps"])
     for clip, run, base, ev, status in results:
         ev = ev or {}
         base = base or {}
@@ -69,7 +69,8 @@ def run(args):
                        fmt(ev.get("mIoU"), 3), fmt(ev.get("PCK-T")), fmt(base.get("PCK-T")),
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
                        fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3),
-                       fmt(ev.get("CD-J2J_frame_aligned"), 3), legs, epochs])
+                       fmt(ev.get("CD-J2J_frame_aligned"), 3), legs, epochs, fmt(ev.get("flow_error"), 2),
+                       f"{ev['bone_jumps']} of {ev['bone_steps']}" if "bone_jumps" in ev else "—"])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
@@ -97,6 +98,12 @@ def run(args):
   its extent), which ends the alternation after one more E-step; "no": it still changed at
   the last M-step, and the `--epochs` ceiling ended it. From the summary `s3o reconstruct` prints
   (`epochs_run`, `skeleton_settled_after`).
+- off the flow px: how far the posed surface lands from where the footage's own optical flow
+  (OpenCV's DIS, computed by the evaluator) carries it between consecutive frames, the median
+  over the frame pairs in original pixels (`s3o_eval.motion.flow_agreement`): a model that
+  follows the subject stays near the flow, one that slides over it or jumps does not. It needs
+  no truth, so it judges goat and libby too. bone jumps: the steps in which a bone turns by
+  more than 60° between consecutive frames, of all bones' steps (`s3o_eval.motion.bone_jumps`).
 - Rendered clips (`scripts/render_groundtruth`, cached in `{args.cache}`): horse-gallop is
   `../shared/data/meshseq/horse-gallop.npz` seen through a 90° camera sweep; creature-s1 and
   creature-s2 are the built-in creature, seeds 1 and 2, with 90° and 180° sweeps (PlanetZoo-like).
