@@ -66,8 +66,8 @@ def main(argv=None):
                          f"{_fmt(out['flow_magnitude'], 2)} px); worst "
                          + ", ".join(f"{t}>{t + 1} {e:.1f}" for e, t in worst))
         if "bone_jumps" in out:
-            lines.append(f"  jumps   {out['bone_jumps']} of {out['bone_steps']} bone steps turn over {JUMP_DEGREES:.0f} degrees "
-                         f"in one frame")
+            lines.append(f"  jumps   {out['bone_jumps']} of {out['bone_steps']} bone steps turn over "
+                         f"{JUMP_DEGREES:.0f} degrees in one frame")
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")

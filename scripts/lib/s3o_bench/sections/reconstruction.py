@@ -58,6 +58,7 @@ def run(args):
         legs = ev.get("leg_bones") or {}
         legs = (f"{sum(c >= 2 for c in legs.values())}/{len(legs)} ({', '.join(str(c) for c in legs.values())})"
                 if legs else "—")
+        jumps = f"{ev['bone_jumps']} of {ev['bone_steps']}" if "bone_jumps" in ev else "—"
         summary = run.summary if run else {}
         epochs = "—"
         if isinstance(summary.get("epochs_run"), int):
@@ -70,7 +71,7 @@ def run(args):
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
                        fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3),
                        fmt(ev.get("CD-J2J_frame_aligned"), 3), legs, epochs, fmt(ev.get("flow_error"), 2),
-                       f"{ev['bone_jumps']} of {ev['bone_steps']}" if "bone_jumps" in ev else "—"])
+                       jumps])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
