@@ -66,15 +66,16 @@ def flow_agreement(posed_V, K, visible, frame, mask):
             raise InputError(f"frame {t if cur is None else t + 1} of the footage cannot be read.")
         flow, valid = dense_flow(cur, nxt)
         H, W = valid.shape
-        if mask(t).shape != (H, W):
-            raise InputError(f"frame {t} of the footage is {W}x{H}, its mask {mask(t).shape[1]}x{mask(t).shape[0]}.")
+        m = mask(t)
+        if m.shape != (H, W):
+            raise InputError(f"frame {t} of the footage is {W}x{H}, its mask {m.shape[1]}x{m.shape[0]}.")
         ids = np.asarray(visible(t), np.int64)
         uv0 = project(posed_V[t][ids], K[t])[0]
         uv1 = project(posed_V[t + 1][ids], K[t + 1])[0]
         x, y = np.floor(uv0[:, 0]).astype(np.int64), np.floor(uv0[:, 1]).astype(np.int64)
         inside = (x >= 0) & (y >= 0) & (x < W) & (y < H) & np.isfinite(uv1).all(1)
         x, y, uv0, uv1 = x[inside], y[inside], uv0[inside], uv1[inside]
-        keep = valid[y, x] & mask(t)[y, x]
+        keep = valid[y, x] & m[y, x]
         if not keep.any():
             errors.append(None)
             magnitudes.append(None)
