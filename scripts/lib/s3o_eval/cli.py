@@ -68,6 +68,9 @@ def main(argv=None):
         if "bone_jumps" in out:
             lines.append(f"  jumps   {out['bone_jumps']} of {out['bone_steps']} bone steps turn over "
                          f"{JUMP_DEGREES:.0f} degrees in one frame")
+        if "folded_edges" in out:
+            lines.append(f"  mesh    {_fmt(out['folded_edges'], 1)} % of the rest shape's edges fold over "
+                         f"90 degrees")
         if "Chamfer" in out:
             lines.append(f"  Chamfer {_fmt(out['Chamfer'], 2)} % of the true bounding-box diagonal, "
                          f"F@2% {_fmt(out['F@2%'])} % (scale {out['alignment_scale']:.3g})")

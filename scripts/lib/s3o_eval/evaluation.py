@@ -9,6 +9,7 @@ from .errors import InputError
 from .io import load_mask, read_bundle, read_data, read_frame
 from .motion import bone_jumps, flow_agreement
 from .raster import rasterize
+from .surface import folded_fraction
 
 
 def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, seed=0, frame_aligned=False,
@@ -35,7 +36,9 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
     data has its frames): "flow_error", "flow_error_per_pair" and "flow_magnitude" (original
     pixels: how far the posed surface lands from where the footage's optical flow carries it,
     motion.flow_agreement); with bone transforms always "bone_jumps", "bone_steps" and
-    "bone_jump_frames" (motion.bone_jumps)."""
+    "bone_jump_frames" (motion.bone_jumps); with canonical vertices "folded_edges" (percent of the
+    rest shape's interior edges whose faces turn more than 90 degrees apart, surface.folded_fraction:
+    the creases an animator would see on the mesh)."""
     t0 = time.monotonic()
     data = read_data(data_path)
     W, H = data.size
@@ -110,6 +113,8 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             frame_sims = each.pop("alignments")
             out.update(each)
     if b is not None:
+        if b.canonical_vertices is not None:
+            out["folded_edges"] = 100.0 * folded_fraction(b.canonical_vertices, b.faces)
         out["bones"] = len(b.bones)
         if b.bone_transforms is not None:
             out.update(bone_jumps(b.bone_transforms))

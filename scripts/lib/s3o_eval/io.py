@@ -59,6 +59,7 @@ class Bundle:
     meta: dict = field(default_factory=dict)
     bones: list = field(default_factory=list)
     bone_transforms: Optional[np.ndarray] = None   # (T, B, 4, 4) float64 when present
+    canonical_vertices: Optional[np.ndarray] = None  # (N, 3) float64 when present
 
     @property
     def num_frames(self):
@@ -100,7 +101,13 @@ def read_bundle(path, need_skeleton=False):
         G = G.astype(np.float64)
     elif need_skeleton:
         raise InputError(f"{path} has no skeleton (bones in reconstruction.json and bone_transforms.npy).")
-    return Bundle(path, V.astype(np.float64), F.astype(np.int64), K.astype(np.float64), meta, bones, G)
+    C = None
+    if os.path.exists(j("canonical_vertices.npy")):
+        C = load_npy(j("canonical_vertices.npy"), "f", 2, (3,))
+        if C.shape[0] != N:
+            raise InputError(f"{j('canonical_vertices.npy')} has {C.shape[0]} vertices, posed_vertices.npy has {N}.")
+        C = C.astype(np.float64)
+    return Bundle(path, V.astype(np.float64), F.astype(np.int64), K.astype(np.float64), meta, bones, G, C)
 
 
 @dataclass

@@ -148,6 +148,44 @@ def vertex_faces(F, N, width=8):
     return out
 
 
+def face_pairs(F):
+    """(E, 2) the pairs of faces that share an edge, each interior edge once: the edge (a, b) of
+    one face met as (b, a) in another, as consistently wound triangles meet. Edges with one face,
+    or wound the same way in both, are left out."""
+    F = np.asarray(F, np.int64).reshape(-1, 3)
+    if not len(F):
+        return np.zeros((0, 2), np.int64)
+    n = int(F.max()) + 1
+    a = F.ravel()
+    b = np.roll(F, -1, axis=1).ravel()
+    face = np.repeat(np.arange(len(F)), 3)
+    key, other = a * n + b, b * n + a
+    order = np.argsort(key, kind="stable")
+    pos = np.minimum(np.searchsorted(key[order], other), len(key) - 1)
+    match = key[order][pos] == other
+    mate = face[order][pos]
+    keep = match & (face < mate)
+    return np.stack([face[keep], mate[keep]], 1)
+
+
+def folded_fraction(V, F, pairs=None, cos_limit=0.0):
+    """The fraction of the interior edges (face_pairs) whose two faces' normals are more than
+    arccos(cos_limit) apart (90 degrees at 0): the surface folds back on itself there, a crease a
+    smooth body does not have. Degenerate faces count as folded. 0 for a mesh with no interior
+    edge."""
+    V = np.asarray(V, np.float64)
+    F = np.asarray(F, np.int64).reshape(-1, 3)
+    pairs = face_pairs(F) if pairs is None else pairs
+    if not len(pairs):
+        return 0.0
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    length = np.linalg.norm(n, axis=1)
+    n = n / np.maximum(length, 1e-300)[:, None]
+    cos = (n[pairs[:, 0]] * n[pairs[:, 1]]).sum(1)
+    degenerate = (length[pairs[:, 0]] <= 0) | (length[pairs[:, 1]] <= 0)
+    return float(np.mean((cos < cos_limit) | degenerate))
+
+
 def closest_point_on_triangles(p, a, b, c):
     """Closest points of triangles (a, b, c) to points p, all (n, 3) (Ericson, Real-Time
     Collision Detection 5.1.5, vectorised). Degenerate triangles fall back to an edge/vertex."""

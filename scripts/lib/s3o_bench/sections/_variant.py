@@ -31,11 +31,13 @@ def run_variant(args, slug, extra, label):
     rows = []
     for clip in clipmod.resolve(args.clip_names, args.cache, args.rerender):
         if clip.problem:
-            rows.append([clip.name, clip.problem] + ["—"] * 6)
+            rows.append([clip.name, clip.problem] + ["—"] * 7)
             continue
         print(f"bench: {label}: {clip.name}", flush=True)
         run, ev, status = run_evaluated(args, clip, cli, os.path.join(args.cache, "runs", f"{slug}-{clip.slug}"),
                                         extra)
         rows.append([clip.name, status, fmt(ev.get("mIoU"), 3), fmt(ev.get("PCK-T")), fmt(ev.get("Chamfer"), 2),
-                     fmt(ev.get("F@2%")), fmt(ev.get("CD-J2J"), 3), fmt(run.wall_s)])
-    return markdown(["clip", "status", "mIoU", "PCK-T", "Chamfer %diag", "F@2%", "CD-J2J", "total s"], rows)
+                     fmt(ev.get("F@2%")), fmt(ev.get("CD-J2J"), 3), fmt(ev.get("folded_edges"), 1),
+                     fmt(run.wall_s)])
+    return markdown(["clip", "status", "mIoU", "PCK-T", "Chamfer %diag", "F@2%", "CD-J2J", "folded edges %",
+                     "total s"], rows)

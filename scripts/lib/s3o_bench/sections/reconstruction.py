@@ -48,7 +48,7 @@ def run(args):
     header = (["clip", "frames", "status"] + [k.replace("_s", " s") for k in phase_keys] +
               ["total s", "peak MB", "mIoU", "PCK-T", "no motion", "paper S3O PCK-T", "Chamfer %diag", "F@2%",
                "F@2% each frame", "bones (true)", "CD-J2J", "CD-J2J each frame", "legs ≥2 bones",
-               "epochs (settled)", "off the flow px", "bone jumps"])
+               "epochs (settled)", "off the flow px", "bone jumps", "folded edges %"])
     for clip, run, base, ev, status in results:
         ev = ev or {}
         base = base or {}
@@ -71,7 +71,7 @@ def run(args):
                        fmt(paper.PCKT_S3O.get(clip.name)), fmt(ev.get("Chamfer"), 2), fmt(ev.get("F@2%")),
                        fmt(ev.get("F@2%_frame_aligned")), bones, fmt(ev.get("CD-J2J"), 3),
                        fmt(ev.get("CD-J2J_frame_aligned"), 3), legs, epochs, fmt(ev.get("flow_error"), 2),
-                       jumps])
+                       jumps, fmt(ev.get("folded_edges"), 1)])
     where = os.path.relpath(args.s3o, args.repo) if os.path.abspath(args.s3o).startswith(args.repo + os.sep) else args.s3o
     cli_line = (f"Pipeline: `{where}` with subcommands "
                 f"{', '.join(cli['subcommands'])}; each clip ran with `--threads {args.threads}` and a fresh cache."
@@ -105,6 +105,9 @@ def run(args):
   follows the subject stays near the flow, one that slides over it or jumps does not. It needs
   no truth, so it judges goat and libby too. bone jumps: the steps in which a bone turns by
   more than 60° between consecutive frames, of all bones' steps (`s3o_eval.motion.bone_jumps`).
+- folded edges %: of the rest shape's edges, those whose two faces turn more than 90° apart
+  (`s3o_eval.surface.folded_fraction`): creases a body's skin does not have, which an animator
+  sees as a crumpled mesh.
 - Rendered clips (`scripts/render_groundtruth`, cached in `{args.cache}`): horse-gallop is
   `../shared/data/meshseq/horse-gallop.npz` seen through a 90° camera sweep; creature-s1 and
   creature-s2 are the built-in creature, seeds 1 and 2, with 90° and 180° sweeps (PlanetZoo-like).
