@@ -21,6 +21,7 @@ OPTIONAL_KWARGS = {
     "texture": ("texture",),
     "limb_plane": ("limb_plane",),
     "midline_plane": ("midline_plane",),
+    "laplacian": ("laplacian",),
     "near_by_image": ("near_by_image",),
     "canonical_frame": ("canonical_frame",),
 }
@@ -93,7 +94,7 @@ def settings_for(phase, settings):
     if phase != "preprocess":
         keys += ["mesh_vertices", "near_by_image"]  # coarse settings: fine starts from its result
     if phase in ("fine", "reconstruct"):
-        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane"]
+        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian"]
     out = {k: settings.get(k) for k in keys}
     if phase != "preprocess" and settings.get("canonical_frame") is not None:
         # only when chosen by hand, so that the automatic choice keeps its cached runs

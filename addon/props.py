@@ -78,6 +78,11 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
         name="Midline Plane", default=0.0, min=0.0, max=1000.0, precision=1,
         description="Hold the bones without a mirror (spine, neck, head, tail) to bending in the "
                     "body's plane of symmetry, as Limb Plane does the limbs; 0, the default, is off")
+    laplacian: FloatProperty(
+        name="Laplacian", default=8.0, min=0.0, max=1000.0, precision=1,
+        description="Hold the mesh smooth while the fit refines it: lower lets the fit follow the "
+                    "footage more freely but fold and crease the surface (8 is the default, 1 "
+                    "crumples it)")
     near_by_image: BoolProperty(
         name="Near Legs by Image", default=False,
         description="When lifting the outline's skeleton to 3D, put nearer the camera the leg of "
@@ -123,6 +128,7 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                 "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),
                 "limb_plane": round(self.limb_plane, 4),
                 "midline_plane": round(self.midline_plane, 4),
+                "laplacian": round(self.laplacian, 4),
                 "near_by_image": bool(self.near_by_image),
                 "canonical_frame": self.canonical_frame if self.canonical_frame >= 0 else None}
 

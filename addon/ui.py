@@ -83,6 +83,7 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         col.prop(s, "texture", text="Texture")
         col.prop(s, "limb_plane", text="Limb Plane")
         col.prop(s, "midline_plane", text="Midline Plane")
+        col.prop(s, "laplacian", text="Laplacian")
         col.prop(s, "near_by_image", text="Near Legs by Image")
         col.prop(s, "canonical_frame", text="Canonical Frame")
         col.prop(s, "threads")

@@ -83,7 +83,7 @@ def body(c):
         has_phases = "PHASES True" in r0.stdout
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
                                 "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
-                                "--midline-plane", "7.5", "--near-legs-by-image",
+                                "--midline-plane", "7.5", "--laplacian", "3", "--near-legs-by-image",
                                 "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
@@ -95,7 +95,7 @@ def body(c):
         c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
                 fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160 and
                 fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0 and
-                fine[0].get("midline_plane") == 7.5,
+                fine[0].get("midline_plane") == 7.5 and fine[0].get("laplacian") == 3,
                 f"the settings reach the native fine phase: {fine}")
         # a coarse setting: the coarse bundle records it, and the fine one (made from coarse's)
         c.check(len(metas) >= 2 and all(m["settings"].get("near_legs_by_image") is True for m in metas),
@@ -145,6 +145,7 @@ def body(c):
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--rest-prior", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--limb-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "-1"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--laplacian", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--texture", "2000"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--canonical-frame", "-2"],
         ["--folder", folder, "--out-dir", out2, "--canonical-frame", "3"],  # a frame of one clip
@@ -169,13 +170,15 @@ def body(c):
     c.check(not os.path.exists(os.path.join(tmp, "x.blend")), "no output from bad arguments")
     # The defaults repeat the library's (tests/native/test_cli.py pins the same numbers).
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
-    c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane) == (0.99, 10.0, 15.0, 0.0),
-            f"t_o, texture, limb plane and midline plane (off) default to the library's: {a}")
+    c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane, a.laplacian) == (0.99, 10.0, 15.0, 0.0, 8.0),
+            f"t_o, texture, limb plane, midline plane (off) and Laplacian default to the library's: {a}")
     c.check(a.near_by_image is False and mod.settings(a).get("near_by_image") is False,
             f"near legs by image is off by default, as the library's: {mod.settings(a)}")
     # and reach the phases' settings (checked here too, for builds without the phases)
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "7.5"])
     c.check(mod.settings(a).get("midline_plane") == 7.5, f"the midline plane reaches the phases: {mod.settings(a)}")
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--laplacian", "1"])
+    c.check(mod.settings(a).get("laplacian") == 1, f"the Laplacian reaches the phases: {mod.settings(a)}")
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--near-legs-by-image"])
     c.check(mod.settings(a).get("near_by_image") is True,
             f"near legs by image reaches the phases: {mod.settings(a)}")

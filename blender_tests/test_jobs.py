@@ -44,9 +44,9 @@ def body(c):
     s = ctx.scene.s3o
     s.footage, s.masks, s.merge_threshold, s.mesh_vertices = fdir, mdir, 0.95, 1500
     s.rest_prior = 4.0
-    c.check((s.texture, s.limb_plane, s.midline_plane, s.near_by_image) == (10.0, 15.0, 0.0, False),
-            "texture, limb plane, midline plane (off) and near legs by image (off) default to the library's")
-    s.texture, s.limb_plane, s.midline_plane, s.near_by_image = 5.0, 0.0, 7.5, True
+    c.check((s.texture, s.limb_plane, s.midline_plane, s.laplacian, s.near_by_image) == (10.0, 15.0, 0.0, 8.0, False),
+            "texture, limb plane, midline plane (off), Laplacian and near legs by image (off) default to the library's")
+    s.texture, s.limb_plane, s.midline_plane, s.laplacian, s.near_by_image = 5.0, 0.0, 7.5, 1.0, True
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -68,8 +68,8 @@ def body(c):
             abs(calls["fine"]["merge_threshold"] - 0.95) < 1e-6 and calls["fine"]["rest_prior"] == 4.0,
             f"mesh resolution, t_o and the rest prior reach the phases (taken as **kwargs): {calls}")
     c.check(calls["fine"]["texture"] == 5.0 and calls["fine"]["limb_plane"] == 0.0 and
-            calls["fine"]["midline_plane"] == 7.5,
-            f"the texture weight and the limb and midline planes reach the fine phase: {calls['fine']}")
+            calls["fine"]["midline_plane"] == 7.5 and calls["fine"]["laplacian"] == 1.0,
+            f"the texture weight, the limb and midline planes and the Laplacian reach the fine phase: {calls['fine']}")
     c.check(calls["coarse"]["near_by_image"] is True and calls["fine"]["near_by_image"] is True,
             f"near legs by image reaches the coarse phase and the fine one (which makes the coarse "
             f"model again when the native cache lacks it): {calls['coarse']} {calls['fine']}")
@@ -110,8 +110,8 @@ def body(c):
     job.run()
     c.check([n for n, _ in fake.CALLS] == ["fine"], f"only the fine phase reran: {fake.CALLS}")
 
-    # 3c. And a new texture weight, limb plane or midline plane.
-    for prop, value in (("texture", 0.0), ("limb_plane", 15.0), ("midline_plane", 0.0)):
+    # 3c. And a new texture weight, limb plane, midline plane or Laplacian.
+    for prop, value in (("texture", 0.0), ("limb_plane", 15.0), ("midline_plane", 0.0), ("laplacian", 8.0)):
         setattr(bpy.context.scene.s3o, prop, value)
         fake.CALLS.clear()
         job, _ = s3o.operators.make_job(bpy.context, "all")

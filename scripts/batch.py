@@ -120,6 +120,9 @@ def parse(argv):
     p.add_argument("--midline-plane", type=float, default=0.0,
                    help="hold the bones without a mirror (spine, neck, head, tail) to bending in "
                         "the body's plane of symmetry (0 = off, the default)")
+    p.add_argument("--laplacian", type=float, default=8.0,
+                   help="hold the mesh smooth while the fit refines it: lower lets the fit fold "
+                        "the surface (8, the default; 1 crumples it)")
     p.add_argument("--near-legs-by-image", dest="near_by_image", action="store_true",
                    help="coarse phase: lift nearer the camera the leg of each mirrored pair whose "
                         "foot is lower and whose branch is longer in the image (off by default)")
@@ -185,7 +188,7 @@ def parse(argv):
         raise BatchError("--merge-threshold must lie between 0 and 1.")
     if not 0.0 <= args.rest_prior <= 100.0:
         raise BatchError("--rest-prior must lie between 0 and 100.")
-    for flag in ("texture", "limb_plane", "midline_plane"):
+    for flag in ("texture", "limb_plane", "midline_plane", "laplacian"):
         if not 0.0 <= getattr(args, flag) <= 1000.0:
             raise BatchError(f"--{flag.replace('_', '-')} must lie between 0 and 1000.")
     if args.canonical_frame < -1:
@@ -200,7 +203,8 @@ def settings(args):
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
             "texture": args.texture, "limb_plane": args.limb_plane,
-            "midline_plane": args.midline_plane, "near_by_image": args.near_by_image,
+            "midline_plane": args.midline_plane, "laplacian": args.laplacian,
+            "near_by_image": args.near_by_image,
             "canonical_frame": args.canonical_frame if args.canonical_frame >= 0 else None}
 
 

@@ -123,6 +123,7 @@ struct CommonArgs {
   double texture = s3o::FineOptions::default_energy().texture;
   double limb_plane = s3o::FineOptions::default_energy().limb_plane;
   double midline_plane = s3o::FineOptions::default_energy().midline_plane;
+  double laplacian = s3o::FineOptions::default_energy().laplacian;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
   bool near_legs_by_image = false;
 
@@ -171,6 +172,7 @@ struct CommonArgs {
     o.fine.energy.texture = texture;
     o.fine.energy.limb_plane = limb_plane;
     o.fine.energy.midline_plane = midline_plane;
+    o.fine.energy.laplacian = laplacian;
     o.learn_skeleton = !no_skeleton_update;
     o.masks_from_box = !box.empty();
     if (epochs >= 0) o.fine.epochs = epochs;
@@ -216,6 +218,11 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
                   "the same for the bones without a mirror (spine, neck, head, tail): pixels per "
                   "radian of rotation out of the body's plane of symmetry; 0 = off (docs/BENCHMARKS.md "
                   "measures 15)")
+      ->capture_default_str();
+  cmd->add_option("--laplacian", a.laplacian,
+                  "weight of the Laplacian of the shape's displacement in the joint solve (pixels per "
+                  "canonical unit): it keeps the mesh smooth; 1 lets the fit fold the surface "
+                  "(docs/BENCHMARKS.md measures 1)")
       ->capture_default_str();
   cmd->add_option("--epochs", a.epochs, "most E-steps of the joint solve, fewer when the skeleton settles (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,

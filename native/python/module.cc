@@ -259,8 +259,8 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   static const std::set<std::string> known = {
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
-      "learn_skeleton", "rest_prior", "texture", "limb_plane", "midline_plane", "box", "box_frame", "strokes",
-      "masks_from_box", "near_by_image"};
+      "learn_skeleton", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "box", "box_frame",
+      "strokes", "masks_from_box", "near_by_image"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -283,6 +283,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.fine.energy.texture = get("texture", o.fine.energy.texture);
   o.fine.energy.limb_plane = get("limb_plane", o.fine.energy.limb_plane);
   o.fine.energy.midline_plane = get("midline_plane", o.fine.energy.midline_plane);
+  o.fine.energy.laplacian = get("laplacian", o.fine.energy.laplacian);
   o.learn_skeleton = get("learn_skeleton", true);
   if (get("epochs", -1) >= 0) o.fine.epochs = get("epochs", -1);
   o.reuse_cache = !get("fresh", false);
@@ -433,7 +434,9 @@ PYBIND11_MODULE(s3o_native, m) {
             "epochs, learn_skeleton, rest_prior (0 = off), texture (the vertex colours'\n"
             "weight in the joint solve; 0 = off), limb_plane (the mirrored limbs' bending out\n"
             "of the body's plane of symmetry, pixels per radian; 0 = off), midline_plane (the\n"
-            "same for the bones without a mirror; 0 = off).");
+            "same for the bones without a mirror; 0 = off), laplacian (the Laplacian of the\n"
+            "shape's displacement, pixels per canonical unit, 8 by default; lower lets the fit\n"
+            "fold the surface).");
   def_phase(m, "reconstruct", &s3o::run_reconstruct,
             "All phases, footage to bundle; the same settings as fine().");
 

@@ -129,7 +129,8 @@ def test_the_table_tells_the_two_alignments_of_a_rendered_clip_apart(tmp_path):
 
 @pytest.mark.parametrize("section,setting", [("rest-prior", "--rest-prior 4"), ("no-texture", "--texture 0"),
                                              ("no-limb-plane", "--limb-plane 0"),
-                                             ("midline-plane", "--midline-plane 15")])
+                                             ("midline-plane", "--midline-plane 15"),
+                                             ("laplacian", "--laplacian 1")])
 def test_a_variant_section_runs_every_clip_with_its_setting(tmp_path, section, setting):
     _, text, col = bench_on_a_plate(tmp_path, section)
     assert f"<!-- bench:{section} -->" in text and setting in text

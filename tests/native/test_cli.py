@@ -278,16 +278,20 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     # the texture term and the limb-plane prior are on by default, can be turned off, and a
     # negative weight is named. The defaults are the library's, which the add-on's panel and
     # scripts/batch.py repeat (their tests pin the same numbers): t_o 0.99, texture 10, limb
-    # plane 15, midline plane 0.
+    # plane 15, midline plane 0, Laplacian 8.
     assert meta["settings"]["texture"] == 10 and meta["settings"]["limb_plane"] == 15
+    assert meta["settings"]["laplacian"] == 8
     assert meta["settings"]["merge_threshold"] == 0.99
     assert meta["settings"]["midline_plane"] == 0    # off by default, and set by its flag below
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0, "--midline-plane", 15)
+            "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0, "--midline-plane", 15,
+            "--laplacian", 1)
     assert r.returncode == 0, r.stderr
     plain = json.loads((tmp_path / "plain" / "reconstruction.json").read_text())["settings"]
     assert plain["texture"] == 0 and plain["limb_plane"] == 0 and plain["midline_plane"] == 15
-    for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane"), ("--midline-plane", "midline_plane")):
+    assert plain["laplacian"] == 1
+    for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane"), ("--midline-plane", "midline_plane"),
+                       ("--laplacian", "laplacian")):
         r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
                 "--out", tmp_path / "neg", flag, -1)
         expect_clear_error(r, name)

@@ -181,15 +181,17 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
     assert settings["masks_from_box"] is False and settings["silhouette_loss"] == "huber 8"
     # the joint solve's texture term and limb-plane prior are on by default
     assert settings["texture"] > 0 and settings["limb_plane"] > 0
+    assert settings["laplacian"] == 8  # the library's, which the add-on and scripts/batch.py show
     # and t_o is the library's 0.99, as the add-on and scripts/batch.py show it
     assert settings["merge_threshold"] == 0.99
     # the add-on makes the masks with masks() first and says so when it runs the phases
     # (and here the texture term and the limb-plane prior are turned off by keyword)
     native.fine(str(frames), str(masks), str(tmp_path / "m"), epochs=1, threads=2, masks_from_box=True,
-                texture=0.0, limb_plane=0.0, midline_plane=15.0, cache=str(tmp_path / "cache"))
+                texture=0.0, limb_plane=0.0, midline_plane=15.0, laplacian=1.0, cache=str(tmp_path / "cache"))
     settings = json.loads((tmp_path / "m" / "reconstruction.json").read_text())["settings"]
     assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
     assert settings["texture"] == 0 and settings["limb_plane"] == 0 and settings["midline_plane"] == 15
+    assert settings["laplacian"] == 1
 
 
 def test_near_by_image_reaches_the_lift_and_the_bundle(native, clip, tmp_path):

@@ -26,7 +26,11 @@ TrackingOptions FineOptions::default_tracking() {
 EnergyOptions FineOptions::default_energy() {
   EnergyOptions e;
   e.laplacian_of_displacement = true;
-  e.laplacian = 1.0;
+  // The silhouette and flow terms each pull their own vertex; at 1 they folded the surface
+  // (libby: 20 % of the rest shape's edges turned over 90 degrees, breakdance 14 %), at 8 the
+  // mesh stays smooth (1.5 % and 0.9 %) for about the same fit (docs/BENCHMARKS.md, laplacian
+  // section: its table is every clip at 1).
+  e.laplacian = 8.0;
   e.symmetry = 0.3;
   e.displacement = 0.01;
   // The edges' rigidity couples the rotations of neighbouring bones only near the joints;

@@ -121,6 +121,7 @@ json phase_settings(const PhaseOptions& o) {
   s["texture"] = o.fine.energy.texture;
   s["limb_plane"] = o.fine.energy.limb_plane;
   s["midline_plane"] = o.fine.energy.midline_plane;
+  s["laplacian"] = o.fine.energy.laplacian;
   s["upsample_epoch"] = o.upsample_epoch;
   s["aim_leaves"] = o.learn_skeleton && o.skeleton_update.aim_leaves;
   if (o.masks_from_box) s["box_mask_outside"] = o.box_mask_outside;
