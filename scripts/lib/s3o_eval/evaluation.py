@@ -70,6 +70,7 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
             raise InputError(f"{os.path.join(bundle_path, 'reconstruction.json')} says image_size {size}, "
                              f"the masks of {data_path} are {W}x{H}.")
         ious = []
+        flow = flow and data.frames is not None and T > 1  # the footage to judge the motion against
         seen = []  # the vertices of the rendered faces, per frame, for the flow agreement
         for t in range(T):
             fid, bary, _ = rasterize(b.posed_vertices[t], b.faces, b.intrinsics[t], W, H)
@@ -118,7 +119,7 @@ def evaluate(bundle_path, data_path, zero=False, pictures=None, samples=2000, se
         out["bones"] = len(b.bones)
         if b.bone_transforms is not None:
             out.update(bone_jumps(b.bone_transforms))
-        if flow and data.frames is not None and T > 1:
+        if flow:
             out.update(flow_agreement(b.posed_vertices, b.intrinsics, seen.__getitem__,
                                       lambda t: read_frame(data, t), lambda t: mask(t) > 0))
     if gt is not None and gt.joints is not None:

@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import InputError
 from .raster import project
-from .surface import knn, point_to_surface, sample_surface, umeyama
+from .surface import face_normals, knn, point_to_surface, sample_surface, umeyama
 
 PCK_FACTOR = 0.2      # correct within 0.2 * sqrt(reference mask area)
 F_THRESHOLD = 0.02    # F-score threshold, fraction of the true bounding-box diagonal
@@ -157,12 +157,6 @@ def _rodrigues(w):
     return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
 
 
-def _face_normals(V, F, faces):
-    tri = V[F[faces]]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-
-
 def _icp(P, PN, G, GN, sim, iterations):
     """Similarity ICP, point-to-plane, pairs in both directions within each frame.
 
@@ -217,10 +211,10 @@ def align_sequence(pred_V, pred_F, gt_V, gt_F, frames=12, samples=800, iteration
     for t in sel:
         p, f = sample_surface(pred_V[t], pred_F, samples, rng)
         P.append(p)
-        PN.append(_face_normals(pred_V[t], pred_F, f))
+        PN.append(face_normals(pred_V[t], pred_F, f))
         g, f = sample_surface(gt_V[t], gt_F, samples, rng)
         G.append(g)
-        GN.append(_face_normals(gt_V[t], gt_F, f))
+        GN.append(face_normals(gt_V[t], gt_F, f))
     allP, allG = np.concatenate(P), np.concatenate(G)
     I = np.eye(3)
     zp, zg = np.abs(allP[:, 2]).mean(), np.abs(allG[:, 2]).mean()

@@ -9,6 +9,14 @@ def face_areas(V, F):
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def face_normals(V, F, faces=None):
+    """(M, 3) unit normals of the triangles F (or of F[faces]), right-handed in the winding; a
+    degenerate triangle's is 0."""
+    tri = V[F if faces is None else F[faces]]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+
 def sample_surface(V, F, n, rng):
     """n points evenly (by area) on the mesh. Returns points (n, 3) and their faces (n,).
 
@@ -178,11 +186,10 @@ def folded_fraction(V, F, pairs=None, cos_limit=0.0):
     pairs = face_pairs(F) if pairs is None else pairs
     if not len(pairs):
         return 0.0
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    length = np.linalg.norm(n, axis=1)
-    n = n / np.maximum(length, 1e-300)[:, None]
+    n = face_normals(V, F)
+    area = face_areas(V, F)
     cos = (n[pairs[:, 0]] * n[pairs[:, 1]]).sum(1)
-    degenerate = (length[pairs[:, 0]] <= 0) | (length[pairs[:, 1]] <= 0)
+    degenerate = (area[pairs[:, 0]] <= 0) | (area[pairs[:, 1]] <= 0)
     return float(np.mean((cos < cos_limit) | degenerate))
 
 
