@@ -147,6 +147,8 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   const TrackingReport tr = track_frames(state, obs, c, c, tracking, &clock, 0.01, tracked, device);
   report.hypotheses_tried = tr.hypotheses_tried;
   report.hypotheses_taken = tr.hypotheses_taken;
+  report.retrievals_tried = tr.retrievals_tried;
+  report.retrievals_taken = tr.retrievals_taken;
   report.tracking_seconds = seconds_since(t0);
   record("tracked");
 

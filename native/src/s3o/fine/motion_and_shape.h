@@ -78,6 +78,7 @@ struct FineStage {
 struct FineReport {
   double tracking_seconds = 0, joint_seconds = 0;
   int hypotheses_tried = 0, hypotheses_taken = 0;
+  int retrievals_tried = 0, retrievals_taken = 0;  // TrackingReport's
   // M-steps whose model was taken, and those of them that changed the skeleton (a bone
   // added, removed, re-parented or a joint moved).
   int model_updates = 0, skeleton_changes = 0, resamplings = 0;

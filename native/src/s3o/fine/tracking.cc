@@ -8,6 +8,13 @@
 
 namespace s3o {
 
+void RetrievalOptions::Check() const {
+  require(candidates >= 0 && candidates <= 100, "tracking.retrieval.candidates must be between 0 and 100");
+  require(below_iou >= 0 && below_iou <= 1, "tracking.retrieval.below_iou must be between 0 and 1");
+  require(margin >= 0 && std::isfinite(margin), "tracking.retrieval.margin must be 0 or more");
+  require(exclude_within >= 0, "tracking.retrieval.exclude_within must be 0 or more");
+}
+
 void TrackingOptions::Check() const {
   require(rounds >= 1 && rounds <= 100, "tracking.rounds must be between 1 and 100");
   require(iterations >= 1 && iterations <= 1000, "tracking.iterations must be between 1 and 1000");
@@ -15,6 +22,7 @@ void TrackingOptions::Check() const {
           "tracking.hypothesis_rounds must be between 1 and tracking.rounds");
   require(threads >= 1, "tracking.threads must be at least 1");
   hypothesis.Check();
+  retrieval.Check();
   energy.Check();
 }
 
@@ -118,6 +126,39 @@ void track_frame(FitState& state, const Observations& obs, int t, int from, cons
   if (done < options.rounds) solve_frame(state, obs, t, from, options, options.rounds - done, clock, device);
 }
 
+bool retrieve_frame(FitState& state, const Observations& obs, int t, int from,
+                    const std::vector<SilhouetteShape>& shapes, const std::vector<uint8_t>& known,
+                    const TrackingOptions& options, TrackingReport* report, ProgressClock* clock,
+                    const std::shared_ptr<const RayDevice>& device) {
+  const RetrievalOptions& r = options.retrieval;
+  if (r.candidates <= 0 || !obs.frames[t].usable) return false;
+  Agreement best = frame_agreement(state, obs, t, from, 10.0, device);
+  if (best.iou >= r.below_iou) return false;
+  const std::vector<int> candidates = similar_frames(shapes, known, t, r.candidates, r.exclude_within);
+  if (candidates.empty()) return false;
+  if (report) ++report->retrievals_tried;
+  const PinholeCamera camera = state.current_camera();
+  FramePose best_pose = state.poses[t];
+  bool taken = false;
+  for (int s : candidates) {
+    state.poses[t] = pose_at_silhouette(state.poses[s], camera, shapes[s], shapes[t]);
+    // Tied to the neighbour (its flow and the smoothness), as every tracked frame: a pose
+    // from elsewhere in the clip must also agree with how the subject moved into this
+    // frame. Solved alone, the candidates fitted the silhouettes better and the keypoints
+    // worse (dog, horsejump-high and creature-s2 lost 5-17 points of PCK-T).
+    solve_frame(state, obs, t, from, options, options.rounds, clock, device);
+    const Agreement a = frame_agreement(state, obs, t, from, 10.0, device);
+    if (a.score + r.margin < best.score) {
+      best = a;
+      best_pose = state.poses[t];
+      taken = true;
+    }
+  }
+  state.poses[t] = best_pose;
+  if (taken && report) ++report->retrievals_taken;
+  return taken;
+}
+
 TrackingReport track_frames(FitState& state, const Observations& obs, int first, int last,
                             const TrackingOptions& options, ProgressClock* clock, double begin, double end,
                             const std::shared_ptr<const RayDevice>& device) {
@@ -131,6 +172,14 @@ TrackingReport track_frames(FitState& state, const Observations& obs, int first,
   for (int t = last + 1; t < T; ++t) order.emplace_back(t, t - 1);
   for (int t = first - 1; t >= 0; --t) order.emplace_back(t, t + 1);
   const int total = static_cast<int>(order.size());
+  std::vector<uint8_t> known(T, 0);
+  for (int t = first; t <= last; ++t) known[t] = 1;
+  std::vector<SilhouetteShape> shapes;
+  if (options.retrieval.candidates > 0) {
+    shapes.resize(T);
+    for (int t = 0; t < T; ++t)
+      if (obs.frames[t].usable) shapes[t] = silhouette_shape(obs.frames[t].mask);
+  }
   for (int i = 0; i < total; ++i) {
     const auto [t, from] = order[i];
     if (clock)
@@ -139,6 +188,8 @@ TrackingReport track_frames(FitState& state, const Observations& obs, int first,
     state.poses[t] = state.poses[from];
     if (options.flow_shift) state.poses[t].translation += flow_shift(state, obs, t, from, device);
     track_frame(state, obs, t, from, options, &report, clock, device);
+    known[t] = 1;
+    if (!shapes.empty()) retrieve_frame(state, obs, t, from, shapes, known, options, &report, clock, device);
     ++report.frames;
   }
   if (clock) clock->tick(end, "tracked " + std::to_string(report.frames) + " frames", true);

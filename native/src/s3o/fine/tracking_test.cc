@@ -24,6 +24,28 @@ std::vector<int> leg_bones(const ArticulatedModel& m) {
   return legs;
 }
 
+// The angle between each leg bone's direction in the camera in frame t of `state` and of
+// `truth` (a twist about a round limb's own axis is invisible, so it is not counted).
+std::vector<double> leg_angles(const FitState& state, const ArticulatedModel& truth, int t) {
+  const std::vector<Eigen::Matrix4d> G = bone_transforms(state.skeleton, state.poses[t]);
+  const std::vector<Eigen::Matrix4d> H = bone_transforms(truth.skeleton, truth.poses[t]);
+  std::vector<double> out;
+  for (int b : leg_bones(truth)) {
+    const Eigen::Vector3d d = truth.skeleton.bones[b].tail - truth.skeleton.bones[b].head;
+    const Eigen::Vector3d got = G[b].topLeftCorner<3, 3>() * d, want = H[b].topLeftCorner<3, 3>() * d;
+    const double c = got.dot(want) / std::max(1e-12, got.norm() * want.norm());
+    out.push_back(std::acos(std::clamp(c, -1.0, 1.0)));
+  }
+  return out;
+}
+
+double mean_leg_angle(const FitState& state, const ArticulatedModel& truth, int t) {
+  const std::vector<double> a = leg_angles(state, truth, t);
+  double sum = 0;
+  for (double x : a) sum += x;
+  return a.empty() ? 0.0 : sum / a.size();
+}
+
 // A trot: the root moves forward and turns a little, the legs swing in opposite phase.
 ArticulatedModel trotting_truth(int T, double amplitude) {
   ArticulatedModel m = quadruped_model(T);
@@ -56,15 +78,7 @@ TEST(FineTracking, FollowsASyntheticArticulatedMotion) {
   double worst_angle = 0, worst_iou = 1, mean_angle = 0;
   int count = 0;
   for (int t = 1; t < T; ++t) {
-    // The angle between the bones' directions in the camera (a twist about a round limb's
-    // own axis is invisible, so it is not counted).
-    const std::vector<Eigen::Matrix4d> G = bone_transforms(state.skeleton, state.poses[t]);
-    const std::vector<Eigen::Matrix4d> H = bone_transforms(truth.skeleton, truth.poses[t]);
-    for (int b : leg_bones(truth)) {
-      const Eigen::Vector3d d = truth.skeleton.bones[b].tail - truth.skeleton.bones[b].head;
-      const Eigen::Vector3d got = G[b].topLeftCorner<3, 3>() * d, want = H[b].topLeftCorner<3, 3>() * d;
-      const double c = got.dot(want) / std::max(1e-12, got.norm() * want.norm());
-      const double angle = std::acos(std::clamp(c, -1.0, 1.0));
+    for (double angle : leg_angles(state, truth, t)) {
       worst_angle = std::max(worst_angle, angle);
       mean_angle += angle;
       ++count;
@@ -113,6 +127,51 @@ TEST(FineTracking, HypothesesPickTheRightMirror) {
   EXPECT_LT(leg_error(state), leg_error(without));
 }
 
+// A bound whose legs (both of each pair together) swing from +0.6 to -0.6 rad between frames
+// 1 and 2 and back between 3 and 4: further in one frame than a start from the neighbour can
+// follow. Frame 4 shows again the silhouette of frames 0 and 1, tracked before it; retrieval
+// must take their pose back, and leave frames 2 and 3 (whose poses the clip has not shown
+// before) as the tracking left them.
+TEST(FineTracking, RetrievalTakesBackAPoseTheClipShowed) {
+  const int T = 5;
+  const double swing[T] = {0.6, 0.6, -0.6, -0.6, 0.6};
+  ArticulatedModel truth = quadruped_model(T);
+  truth.canonical_frame = 0;
+  for (int t = 0; t < T; ++t) {
+    truth.poses[t].translation.x() += 0.01 * t;
+    for (int b : leg_bones(truth)) truth.poses[t].rotations.row(b) << 0, 0, swing[t];
+  }
+  const Footage footage = render_footage(truth);
+  const Observations obs = make_observations(footage, testing::exact_flow(truth));
+  ArticulatedModel start = truth;
+  for (int t = 1; t < T; ++t) start.poses[t] = truth.poses[0];
+
+  TrackingOptions options;
+  options.hypotheses = false;
+  options.threads = 2;
+  // The scene's legs are thin: lost, they still leave the body's IoU near 0.87.
+  options.retrieval.below_iou = 0.95;
+  TrackingOptions plain = options;
+  plain.retrieval.candidates = 0;
+  FitState with = make_fit_state(start), without = make_fit_state(start);
+  const TrackingReport report = track_frames(with, obs, 0, 0, options);
+  const TrackingReport none = track_frames(without, obs, 0, 0, plain);
+  EXPECT_EQ(none.retrievals_tried, 0);
+  EXPECT_GE(report.retrievals_tried, 1);
+  EXPECT_GE(report.retrievals_taken, 1);
+  auto iou = [&](const FitState& s, int t) {
+    return silhouette_iou(render_frame(s, t, false).silhouette, footage.masks[t]);
+  };
+  EXPECT_LT(iou(without, 4), options.retrieval.below_iou);  // lost without it
+  EXPECT_GT(iou(with, 4), 0.95);
+  // The retrieved pose is solved tied to frame 3, which stays lost (its flow and the
+  // smoothness), so the legs come only part of the way: 0.82 -> 0.53 rad off when written.
+  EXPECT_GT(mean_leg_angle(without, truth, 4), 0.7) << "radians";
+  EXPECT_LT(mean_leg_angle(with, truth, 4), mean_leg_angle(without, truth, 4) - 0.2) << "radians";
+  // Frames the clip never showed before are not helped: 2 and 3 stay as they were.
+  for (int t = 2; t <= 3; ++t) EXPECT_NEAR(iou(with, t), iou(without, t), 1e-9);
+}
+
 TEST(FineTracking, LimbGroupsAndMirrorAlgebra) {
   const ArticulatedModel m = quadruped_model(1);
   const FitState state = make_fit_state(m);
@@ -148,6 +207,14 @@ TEST(FineTracking, BadOptionsAreClearErrors) {
   o = TrackingOptions();
   o.hypothesis_rounds = 5;
   EXPECT_THROW(o.Check(), InputError);
+  for (auto bad : {+[](TrackingOptions& x) { x.retrieval.candidates = -1; },
+                   +[](TrackingOptions& x) { x.retrieval.below_iou = 1.5; },
+                   +[](TrackingOptions& x) { x.retrieval.margin = -1; },
+                   +[](TrackingOptions& x) { x.retrieval.exclude_within = -1; }}) {
+    o = TrackingOptions();
+    bad(o);
+    EXPECT_THROW(o.Check(), InputError);
+  }
   FitState state = make_fit_state(quadruped_model(2));
   const Observations obs = make_observations(render_footage(quadruped_model(2)), Flow{});
   EXPECT_THROW(track_frames(state, obs, 1, 0, TrackingOptions()), InputError);

@@ -287,6 +287,8 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                {"solve_s", report.solve_seconds},
                {"hypotheses_tried", report.hypotheses_tried},
                {"hypotheses_taken", report.hypotheses_taken},
+               {"retrievals_tried", report.retrievals_tried},
+               {"retrievals_taken", report.retrievals_taken},
                {"skeleton_updates", updates},
                {"model_updates", report.model_updates},
                {"skeleton_changes", report.skeleton_changes},
