@@ -150,6 +150,9 @@ ArticulatedModel fit_coarse_model(const ArticulatedModel& initial, const Footage
     tracking.iterations = options.iterations;
     tracking.bones = false;
     tracking.hypotheses = false;
+    // No pose retrieval either: with the root alone and the coarse shape, no retrieved pose
+    // beat a tracked one on any bench clip, and trying them cost up to 11 s of the phase.
+    tracking.retrieval.candidates = 0;
     tracking.flow = options.use_flow;
     tracking.energy = options.energy;
     tracking.threads = threads;
