@@ -145,7 +145,7 @@ bool retrieve_frame(FitState& state, const Observations& obs, int t, int from,
     // Tied to the neighbour (its flow and the smoothness), as every tracked frame: a pose
     // from elsewhere in the clip must also agree with how the subject moved into this
     // frame. Solved alone, the candidates fitted the silhouettes better and the keypoints
-    // worse (dog, horsejump-high and creature-s2 lost 5-17 points of PCK-T).
+    // worse.
     solve_frame(state, obs, t, from, options, options.rounds, clock, device);
     const Agreement a = frame_agreement(state, obs, t, from, 10.0, device);
     if (a.score + r.margin < best.score) {
