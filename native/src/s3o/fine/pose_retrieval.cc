@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "s3o/fine/energy_solve.h"
+
 namespace s3o {
 
 SilhouetteShape silhouette_shape(const cv::Mat& mask) {
@@ -22,15 +24,13 @@ SilhouetteShape silhouette_shape(const cv::Mat& mask) {
   cv::Mat binary = mask > 0, warped;
   cv::warpAffine(binary, warped, A, cv::Size(kShapeSize, kShapeSize), cv::INTER_AREA);
   s.picture = warped > 127;
-  s.picture /= 255;
   return s;
 }
 
 double shape_similarity(const SilhouetteShape& a, const SilhouetteShape& b) {
-  if (a.picture.empty() || b.picture.empty()) return 0;
-  const double both = cv::countNonZero(a.picture & b.picture);
-  const double either = cv::countNonZero(a.picture | b.picture);
-  return either > 0 ? both / either : 0;
+  // silhouette_iou calls two empty pictures alike; a shape without pixels matches nothing.
+  if (cv::countNonZero(a.picture) == 0 || cv::countNonZero(b.picture) == 0) return 0;
+  return silhouette_iou(a.picture, b.picture);
 }
 
 std::vector<int> similar_frames(const std::vector<SilhouetteShape>& shapes, const std::vector<uint8_t>& known,

@@ -20,7 +20,7 @@
 namespace s3o {
 
 struct SilhouetteShape {
-  cv::Mat picture;        // CV_8UC1 kShapeSize x kShapeSize, 0 / 1; empty for an empty mask
+  cv::Mat picture;        // CV_8UC1 kShapeSize x kShapeSize, 0 / 255; empty for an empty mask
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();  // pixels of the mask
   double area = 0;                                      // foreground pixels
 };

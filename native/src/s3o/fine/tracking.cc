@@ -132,10 +132,12 @@ bool retrieve_frame(FitState& state, const Observations& obs, int t, int from,
                     const std::shared_ptr<const RayDevice>& device) {
   const RetrievalOptions& r = options.retrieval;
   if (r.candidates <= 0 || !obs.frames[t].usable) return false;
-  Agreement best = frame_agreement(state, obs, t, from, 10.0, device);
-  if (best.iou >= r.below_iou) return false;
+  // The IoU alone decides whether to retrieve (no render of the neighbour for the flow): most
+  // frames fit well enough and stop here.
+  if (frame_agreement(state, obs, t, -1, 10.0, device).iou >= r.below_iou) return false;
   const std::vector<int> candidates = similar_frames(shapes, known, t, r.candidates, r.exclude_within);
   if (candidates.empty()) return false;
+  Agreement best = frame_agreement(state, obs, t, from, 10.0, device);
   if (report) ++report->retrievals_tried;
   const PinholeCamera camera = state.current_camera();
   FramePose best_pose = state.poses[t];
