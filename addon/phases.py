@@ -23,6 +23,7 @@ OPTIONAL_KWARGS = {
     "midline_plane": ("midline_plane",),
     "laplacian": ("laplacian",),
     "near_by_image": ("near_by_image",),
+    "lift_hypotheses": ("lift_hypotheses",),
     "canonical_frame": ("canonical_frame",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
@@ -94,7 +95,8 @@ def settings_for(phase, settings):
     if phase != "preprocess":
         keys += ["mesh_vertices", "near_by_image"]  # coarse settings: fine starts from its result
     if phase in ("fine", "reconstruct"):
-        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian"]
+        keys += ["merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian",
+                 "lift_hypotheses"]
     out = {k: settings.get(k) for k in keys}
     if phase != "preprocess" and settings.get("canonical_frame") is not None:
         # only when chosen by hand, so that the automatic choice keeps its cached runs

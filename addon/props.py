@@ -89,6 +89,11 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                     "each mirrored pair whose foot is lower and whose branch is longer in the "
                     "image; off by default (worse on average), for a clip where the wrong leg "
                     "comes out nearer")
+    lift_hypotheses: BoolProperty(
+        name="Both Lifts", default=True,
+        description="Where the image and the order found disagree on which leg of a mirrored pair "
+                    "is nearer the camera, fit from both and keep the one that matches the footage "
+                    "better; the fine phase then takes about twice as long")
     canonical_frame: IntProperty(
         name="Canonical Frame", default=-1, min=-1,
         description="The footage frame (0-based) whose outline the coarse phase lifts to the 3D "
@@ -130,6 +135,7 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                 "midline_plane": round(self.midline_plane, 4),
                 "laplacian": round(self.laplacian, 4),
                 "near_by_image": bool(self.near_by_image),
+                "lift_hypotheses": bool(self.lift_hypotheses),
                 "canonical_frame": self.canonical_frame if self.canonical_frame >= 0 else None}
 
 

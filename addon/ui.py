@@ -85,6 +85,7 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         col.prop(s, "midline_plane", text="Midline Plane")
         col.prop(s, "laplacian", text="Laplacian")
         col.prop(s, "near_by_image", text="Near Legs by Image")
+        col.prop(s, "lift_hypotheses", text="Both Lifts")
         col.prop(s, "canonical_frame", text="Canonical Frame")
         col.prop(s, "threads")
         grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)

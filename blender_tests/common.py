@@ -391,7 +391,7 @@ def preprocess(footage, masks, cache=None, working_size=480, fps=None, flow="dis
 def _bundle_phase(name):
     # As the native module: settings as **kwargs, unknown names refused.
     def fn(footage, masks, out, *, progress=None, cancel=None, **kwargs):
-        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "near_by_image", "canonical_frame", "masks_from_box"}}
+        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "near_by_image", "lift_hypotheses", "canonical_frame", "masks_from_box"}}
         if unknown:
             raise InputError(f"unknown setting {{sorted(unknown)}}")
         _check(footage, masks)
@@ -402,6 +402,7 @@ def _bundle_phase(name):
                                  midline_plane=kwargs.get("midline_plane"),
                                  laplacian=kwargs.get("laplacian"),
                                  near_by_image=kwargs.get("near_by_image"),
+                                 lift_hypotheses=kwargs.get("lift_hypotheses"),
                                  canonical_frame=kwargs.get("canonical_frame"),
                                  masks_from_box=kwargs.get("masks_from_box", False))))
         _work(name, progress, cancel)

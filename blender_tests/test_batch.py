@@ -84,7 +84,7 @@ def body(c):
     rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
                                 "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
                                 "--midline-plane", "7.5", "--laplacian", "3", "--near-legs-by-image",
-                                "--out", os.path.join(out, "phases.blend"), timeout=600)
+                                "--no-lift-hypotheses", "--out", os.path.join(out, "phases.blend"), timeout=600)
     if has_phases:
         c.check(rc == 0 and os.path.exists(os.path.join(out, "phases.blend")),
                 f"the phases run on a small clip: rc {rc} {errors}")
@@ -95,7 +95,8 @@ def body(c):
         c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
                 fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160 and
                 fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0 and
-                fine[0].get("midline_plane") == 7.5 and fine[0].get("laplacian") == 3,
+                fine[0].get("midline_plane") == 7.5 and fine[0].get("laplacian") == 3 and
+                fine[0].get("lift_hypotheses") is False,
                 f"the settings reach the native fine phase: {fine}")
         # a coarse setting: the coarse bundle records it, and the fine one (made from coarse's)
         c.check(len(metas) >= 2 and all(m["settings"].get("near_legs_by_image") is True for m in metas),
@@ -174,6 +175,11 @@ def body(c):
             f"t_o, texture, limb plane, midline plane (off) and Laplacian default to the library's: {a}")
     c.check(a.near_by_image is False and mod.settings(a).get("near_by_image") is False,
             f"near legs by image is off by default, as the library's: {mod.settings(a)}")
+    c.check(mod.settings(a).get("lift_hypotheses") is True,
+            f"both lifts are tried by default, as the library does: {mod.settings(a)}")
+    a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--no-lift-hypotheses"])
+    c.check(mod.settings(a).get("lift_hypotheses") is False,
+            f"--no-lift-hypotheses reaches the phases: {mod.settings(a)}")
     # and reach the phases' settings (checked here too, for builds without the phases)
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "7.5"])
     c.check(mod.settings(a).get("midline_plane") == 7.5, f"the midline plane reaches the phases: {mod.settings(a)}")

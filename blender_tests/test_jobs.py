@@ -47,6 +47,8 @@ def body(c):
     c.check((s.texture, s.limb_plane, s.midline_plane, s.laplacian, s.near_by_image) == (10.0, 15.0, 0.0, 8.0, False),
             "texture, limb plane, midline plane (off), Laplacian and near legs by image (off) default to the library's")
     s.texture, s.limb_plane, s.midline_plane, s.laplacian, s.near_by_image = 5.0, 0.0, 7.5, 1.0, True
+    c.check(s.lift_hypotheses is True, "both lifts are tried by default, as the library does")
+    s.lift_hypotheses = False
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -73,6 +75,8 @@ def body(c):
     c.check(calls["coarse"]["near_by_image"] is True and calls["fine"]["near_by_image"] is True,
             f"near legs by image reaches the coarse phase and the fine one (which makes the coarse "
             f"model again when the native cache lacks it): {calls['coarse']} {calls['fine']}")
+    c.check(calls["fine"]["lift_hypotheses"] is False,
+            f"both lifts turned off reaches the fine phase: {calls['fine']}")
     c.check(s.canonical_frame == -1 and calls["coarse"]["canonical_frame"] is None and
             calls["fine"]["canonical_frame"] is None,
             f"the canonical frame is left to the library by default: {calls['coarse']} {calls['fine']}")
@@ -110,8 +114,9 @@ def body(c):
     job.run()
     c.check([n for n, _ in fake.CALLS] == ["fine"], f"only the fine phase reran: {fake.CALLS}")
 
-    # 3c. And a new texture weight, limb plane, midline plane or Laplacian.
-    for prop, value in (("texture", 0.0), ("limb_plane", 15.0), ("midline_plane", 0.0), ("laplacian", 8.0)):
+    # 3c. And a new texture weight, limb plane, midline plane, Laplacian or both lifts.
+    for prop, value in (("texture", 0.0), ("limb_plane", 15.0), ("midline_plane", 0.0), ("laplacian", 8.0),
+                        ("lift_hypotheses", True)):
         setattr(bpy.context.scene.s3o, prop, value)
         fake.CALLS.clear()
         job, _ = s3o.operators.make_job(bpy.context, "all")
@@ -214,6 +219,8 @@ def body(c):
     c.check("all done" in text, f"the panel shows how the run ended: {text!r}")
     c.check(("prop", "near_by_image") in [e[:2] for e in panel.log],
             "the phases panel shows the near-legs-by-image checkbox")
+    c.check(("prop", "lift_hypotheses") in [e[:2] for e in panel.log],
+            "the phases panel shows the both-lifts checkbox")
     common.forget_addon()
     common.rmtree(tmp)
 

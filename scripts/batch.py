@@ -126,6 +126,10 @@ def parse(argv):
     p.add_argument("--near-legs-by-image", dest="near_by_image", action="store_true",
                    help="coarse phase: lift nearer the camera the leg of each mirrored pair whose "
                         "foot is lower and whose branch is longer in the image (off by default)")
+    p.add_argument("--no-lift-hypotheses", dest="lift_hypotheses", action="store_false",
+                   help="fine phase: fit from the one lift only (by default, where the image puts "
+                        "the other leg of a mirrored pair nearer the camera, both are fitted and "
+                        "the one that matches the footage better is kept)")
     p.add_argument("--canonical-frame", type=int, default=-1,
                    help="coarse phase: the frame (0-based) whose outline is lifted to the 3D "
                         "skeleton, a side view (-1, the default, chooses it among the side views)")
@@ -204,7 +208,7 @@ def settings(args):
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
             "texture": args.texture, "limb_plane": args.limb_plane,
             "midline_plane": args.midline_plane, "laplacian": args.laplacian,
-            "near_by_image": args.near_by_image,
+            "near_by_image": args.near_by_image, "lift_hypotheses": args.lift_hypotheses,
             "canonical_frame": args.canonical_frame if args.canonical_frame >= 0 else None}
 
 

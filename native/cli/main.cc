@@ -125,7 +125,7 @@ struct CommonArgs {
   double midline_plane = s3o::FineOptions::default_energy().midline_plane;
   double laplacian = s3o::FineOptions::default_energy().laplacian;
   bool no_symmetry = false, fresh = false, no_debug = false, no_skeleton_update = false;
-  bool near_legs_by_image = false;
+  bool near_legs_by_image = false, no_lift_hypotheses = false;
 
   s3o::SegmentationOptions segmentation_options() const {
     s3o::SegmentationOptions o = s3o::box_segmentation_options(parse_box(box), box_frame, working_size,
@@ -167,6 +167,7 @@ struct CommonArgs {
     o.coarse.mesh.target_vertices = mesh_vertices;
     o.coarse.lift.symmetry = !no_symmetry;
     o.coarse.lift.near_by_image = near_legs_by_image;
+    o.lift_hypotheses = !no_lift_hypotheses;
     o.skeleton_update.merge_threshold = merge_threshold;
     o.fine.energy.rest_prior = rest_prior;
     o.fine.energy.texture = texture;
@@ -192,7 +193,8 @@ void add_phase_options(CLI::App* cmd, CommonArgs& a) {
   cmd->add_flag("--no-symmetry", a.no_symmetry, "do not mirror symmetric limbs across the body");
   cmd->add_flag("--near-legs-by-image", a.near_legs_by_image,
                 "lift the leg of each mirrored pair whose foot is lower and branch longer toward the "
-                "camera (off: the first found; docs/BENCHMARKS.md measures both)");
+                "camera (off: the first found; the fine phase tries the other as well unless "
+                "--no-lift-hypotheses)");
   cmd->add_flag("--fresh", a.fresh, "recompute phase results even when the cache holds them");
   cmd->add_flag("--no-debug", a.no_debug, "no debug pictures in the bundle");
 }
@@ -224,6 +226,10 @@ void add_fine_options(CLI::App* cmd, CommonArgs& a) {
                   "canonical unit): it keeps the mesh smooth; 1 lets the fit fold the surface "
                   "(docs/BENCHMARKS.md measures 1)")
       ->capture_default_str();
+  cmd->add_flag("--no-lift-hypotheses", a.no_lift_hypotheses,
+                "fit from the lift asked for only; by default, where the image cues put another leg of "
+                "a mirrored pair near the camera, the fine phase also runs from that lift and keeps "
+                "the one that agrees better with the footage");
   cmd->add_option("--epochs", a.epochs, "most E-steps of the joint solve, fewer when the skeleton settles (-1 = the default)");
   cmd->add_flag("--no-skeleton-update", a.no_skeleton_update,
                 "keep the coarse skeleton (no M-step between the E-steps)");

@@ -260,7 +260,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
       "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
       "learn_skeleton", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "box", "box_frame",
-      "strokes", "masks_from_box", "near_by_image"};
+      "strokes", "masks_from_box", "near_by_image", "lift_hypotheses"};
   for (const auto& item : kw) {
     const std::string key = py::str(item.first);
     if (!known.count(key)) throw s3o::InputError("unknown setting '" + key + "'");
@@ -285,6 +285,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
   o.fine.energy.midline_plane = get("midline_plane", o.fine.energy.midline_plane);
   o.fine.energy.laplacian = get("laplacian", o.fine.energy.laplacian);
   o.learn_skeleton = get("learn_skeleton", true);
+  o.lift_hypotheses = get("lift_hypotheses", true);
   if (get("epochs", -1) >= 0) o.fine.epochs = get("epochs", -1);
   o.reuse_cache = !get("fresh", false);
   o.debug_pictures = get("debug_pictures", true);
@@ -436,7 +437,9 @@ PYBIND11_MODULE(s3o_native, m) {
             "of the body's plane of symmetry, pixels per radian; 0 = off), midline_plane (the\n"
             "same for the bones without a mirror; 0 = off), laplacian (the Laplacian of the\n"
             "shape's displacement, pixels per canonical unit, 8 by default; lower lets the fit\n"
-            "fold the surface).");
+            "fold the surface), lift_hypotheses (True: where the image cues put the other leg of a\n"
+            "mirrored pair near the camera, fit from both lifts and keep the one that agrees\n"
+            "better with the footage; the summary's 'lifts' lists both).");
   def_phase(m, "reconstruct", &s3o::run_reconstruct,
             "All phases, footage to bundle; the same settings as fine().");
 

@@ -285,11 +285,14 @@ def test_fine_on_a_small_clip_and_cancel_leaves_nothing(cli, clip, tmp_path):
     assert meta["settings"]["midline_plane"] == 0    # off by default, and set by its flag below
     r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
             "--out", tmp_path / "plain", "--epochs", 1, "--texture", 0, "--limb-plane", 0, "--midline-plane", 15,
-            "--laplacian", 1)
+            "--laplacian", 1, "--no-lift-hypotheses")
     assert r.returncode == 0, r.stderr
     plain = json.loads((tmp_path / "plain" / "reconstruction.json").read_text())["settings"]
     assert plain["texture"] == 0 and plain["limb_plane"] == 0 and plain["midline_plane"] == 15
     assert plain["laplacian"] == 1
+    # both lifts are tried unless --no-lift-hypotheses; the summary lists the lifts fitted
+    assert meta["settings"]["lift_hypotheses"] is True and plain["lift_hypotheses"] is False
+    assert [lift["kept"] for lift in summary["lifts"]] == [True]
     for flag, name in (("--texture", "texture"), ("--limb-plane", "limb_plane"), ("--midline-plane", "midline_plane"),
                        ("--laplacian", "laplacian")):
         r = run(cli, "fine", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",

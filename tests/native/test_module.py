@@ -192,6 +192,14 @@ def test_a_phase_from_a_box_fits_with_the_box_masks_loss(native, clip, tmp_path)
     assert settings["masks_from_box"] is True and settings["silhouette_loss"] == "cauchy 8"
     assert settings["texture"] == 0 and settings["limb_plane"] == 0 and settings["midline_plane"] == 15
     assert settings["laplacian"] == 1
+    # both lifts are tried by default, and lift_hypotheses=False turns that off; the disc has
+    # no mirrored legs, so either way one lift is fitted and kept
+    assert settings["lift_hypotheses"] is True
+    s = native.fine(str(frames), str(masks), str(tmp_path / "o"), epochs=1, threads=2, lift_hypotheses=False,
+                    cache=str(tmp_path / "cache"))
+    settings = json.loads((tmp_path / "o" / "reconstruction.json").read_text())["settings"]
+    assert settings["lift_hypotheses"] is False
+    assert [lift["kept"] for lift in s["lifts"]] == [True] and s["agreement"] == s["lifts"][0]["agreement"]
 
 
 def test_near_by_image_reaches_the_lift_and_the_bundle(native, clip, tmp_path):

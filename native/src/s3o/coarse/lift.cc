@@ -196,7 +196,13 @@ LiftedSkeleton lift_skeleton(const Skeleton2D& skeleton, const cv::Mat& frame, c
   out.branches = skeleton_branches(skeleton, frame, labels);
   if (options.symmetry) {
     out.pairs = find_symmetric_pairs(out.branches, skeleton.body_radius, options);
-    order_pairs_by_depth(out.branches, &out.pairs, options);
+    // Counted whichever order is asked for: the pipeline lifts again the other way only
+    // when the two orders differ (pipeline/phases.h, lift_hypotheses).
+    LiftOptions by_image = options;
+    by_image.near_by_image = true;
+    std::vector<SymmetricPair> reordered = out.pairs;
+    out.pairs_reversed_by_image = order_pairs_by_depth(out.branches, &reordered, by_image);
+    if (options.near_by_image) out.pairs = reordered;
   }
 
   const int E = static_cast<int>(skeleton.edges.size());

@@ -53,9 +53,10 @@ struct LiftOptions {
   // (the pair as found) is. On the rendered clips' canonical frames, checked by hand
   // against the true depths, the sum chose the near leg of every pair (the tips alone or
   // the lengths alone missed one each; the pair as found was mostly wrong).
-  // Off by default all the same (--near-legs-by-image; docs/BENCHMARKS.md, reconstruction,
-  // measures both): the truly near leg in front makes creature-s1's shape much better
-  // (F@2% 69.5 -> 81.3) but horse-gallop's worse (49.7 -> 41.8) and dog's PCK-T lower.
+  // Neither order is better on every clip (--near-legs-by-image; docs/BENCHMARKS.md,
+  // reconstruction, measures both): the truly near leg in front makes creature-s1's shape
+  // much better but dog's PCK-T lower. So the pipeline fits from both where they differ and
+  // keeps the one that agrees better with the footage (pipeline/phases.h, lift_hypotheses).
   bool near_by_image = false;
   // Focal length of the canonical frame's camera guess, working pixels; 0 = the image's
   // long side (a field of view of about 53 degrees).
@@ -110,6 +111,9 @@ struct LiftedSkeleton {
   std::vector<std::array<int, 2>> symmetric_bones;  // bone pairs mirrored across z = 0
   std::vector<Skeleton2DBranch> branches;           // of the canonical 2D skeleton
   std::vector<SymmetricPair> pairs;                 // symmetric branches
+  // Pairs that near_by_image orders the other way round from how they were found (counted
+  // with it on or off): 0 when both orders lift the same skeleton.
+  int pairs_reversed_by_image = 0;
   double pixels_per_unit = 1;        // working pixels of one canonical unit at z = 0
   Eigen::Vector2d origin_pixel = Eigen::Vector2d::Zero();  // where the origin is seen
   CameraGuess camera;                // canonical frame's camera guess

@@ -139,6 +139,12 @@ TEST(Lift, TheNearBranchIsLiftedTowardTheCamera) {
     reversed += l.pairs[k].a != found.pairs[k].a;
   }
   EXPECT_GT(reversed, 0);  // the shape's first branches are not all the near ones
+  // Both lifts count the pairs the image cues reverse, whichever order they took.
+  EXPECT_EQ(l.pairs_reversed_by_image, reversed);
+  EXPECT_EQ(found.pairs_reversed_by_image, reversed);
+  LiftOptions no_symmetry;
+  no_symmetry.symmetry = false;
+  EXPECT_EQ(lift_skeleton(s, frame, mask, no_symmetry).pairs_reversed_by_image, 0);
   // The near branch's bones are the ones at +z (.L): each pair's .L leaf ends on the same
   // side (in x) of the .R leaf as branch a's tip lies of branch b's.
   for (size_t k = 0; k < l.pairs.size(); ++k) {

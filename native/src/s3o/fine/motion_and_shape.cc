@@ -9,6 +9,7 @@
 
 #include "s3o/core/error.h"
 #include "s3o/core/threads.h"
+#include "s3o/fine/hypotheses.h"
 #include "s3o/fine/observations.h"
 #include "s3o/fine/vertex_colours.h"
 #include "s3o/render/silhouette.h"
@@ -92,6 +93,26 @@ FineStage fit_iou(const FitState& state, const Observations& obs, int c, const s
     if (v >= 0) stage.mean_iou += v, ++usable;
   stage.mean_iou = usable > 0 ? stage.mean_iou / usable : 0.0;
   return stage;
+}
+
+// The mean flow error of frame_agreement over the frames with flow from the one before
+// (0 when no frame has). Frames are spread over OpenCV's threads and summed in order.
+double mean_flow_error(const FitState& state, const Observations& obs,
+                       const std::shared_ptr<const RayDevice>& device) {
+  const int T = state.num_frames();
+  std::vector<double> error(T, -1.0);
+  cv::parallel_for_(cv::Range(1, std::max(1, T)), [&](const cv::Range& range) {
+    for (int t = range.start; t < range.end; ++t)
+      if (obs.has_flow(t - 1) && obs.frames[t].usable) {
+        const Agreement a = frame_agreement(state, obs, t, t - 1, 10.0, device);
+        if (a.flow_points > 0) error[t] = a.flow_error;
+      }
+  });
+  double sum = 0;
+  int n = 0;
+  for (double e : error)
+    if (e >= 0) sum += e, ++n;
+  return n > 0 ? sum / n : 0.0;
 }
 
 bool same_joints(const Skeleton& a, const Skeleton& b) {
@@ -239,6 +260,8 @@ ArticulatedModel fit_motion_and_shape(const ArticulatedModel& coarse, const Foot
   store_fit_state(state, &out);
   out.Check();
   report.mean_iou = report.stages.back().mean_iou;
+  report.mean_flow_error = mean_flow_error(state, obs, device);
+  report.agreement = 100.0 * (1.0 - report.mean_iou) + report.mean_flow_error;
   if (report_out) *report_out = report;
   clock.tick(1.0, "mean IoU " + std::to_string(report.mean_iou), true);
   return out;

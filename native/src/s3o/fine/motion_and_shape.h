@@ -87,6 +87,14 @@ struct FineReport {
   // every M-step and the epoch budget ended the alternation (or there was no M-step).
   int settled_after = 0;
   double mean_iou = 0;  // over the usable frames, at the end
+  // How well the end agrees with the footage over the clip, on the scale of the pose
+  // hypotheses' score (fine/hypotheses.h's frame_agreement): the mean, over the frames
+  // with flow from the one before, of the distance (truncated at 10 working pixels)
+  // between where the flow carries the vertices seen there and where the model has them;
+  // and agreement = 100 (1 - mean_iou) + mean_flow_error, lower is better. The pipeline
+  // compares two fits of one clip by it (pipeline/phases.h, lift_hypotheses).
+  double mean_flow_error = 0;
+  double agreement = 0;
   // In order: the start (every frame in the canonical pose), after the tracking, after
   // each epoch, after each resampling and each M-step whose model was taken. The last is
   // the last epoch's, the end (its mean_iou is the one above).

@@ -59,6 +59,11 @@ TEST(FineMotionAndShape, FollowsASyntheticWalk) {
   EXPECT_GT(report.stages[0].canonical_iou, 0.95);  // the truth's own pose
   EXPECT_LT(report.stages[0].mean_iou, report.stages[1].mean_iou - 0.05);  // the walk moved on
   EXPECT_EQ(report.stages.back().mean_iou, report.mean_iou);
+  // The clip's agreement, on the pose hypotheses' scale: the fit moves with the exact flow
+  // to within a pixel, but not to nothing (the flow's points are measured).
+  EXPECT_GT(report.mean_flow_error, 0.0);
+  EXPECT_LT(report.mean_flow_error, 1.0);
+  EXPECT_DOUBLE_EQ(report.agreement, 100.0 * (1.0 - report.mean_iou) + report.mean_flow_error);
   for (const FineStage& s : report.stages) {
     EXPECT_GE(s.mean_iou, 0.0) << s.name;
     EXPECT_LE(s.mean_iou, 1.0) << s.name;

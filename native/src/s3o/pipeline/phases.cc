@@ -63,6 +63,8 @@ void PhaseOptions::Check() const {
   }
   require(box_mask_outside >= 0 && box_mask_outside <= 1,
           "box_mask_outside must be between 0 and 1 (a factor on the fine phase's outside weight)");
+  require(std::isfinite(lift_margin) && lift_margin >= 0,
+          "lift_margin must be zero or more (how much better the other lift's agreement must be)");
   require(!out.empty(), "no output folder was given (--out)");
 }
 
@@ -125,6 +127,8 @@ json phase_settings(const PhaseOptions& o) {
   s["upsample_epoch"] = o.upsample_epoch;
   s["aim_leaves"] = o.learn_skeleton && o.skeleton_update.aim_leaves;
   if (o.masks_from_box) s["box_mask_outside"] = o.box_mask_outside;
+  s["lift_hypotheses"] = o.lift_hypotheses;
+  if (o.lift_hypotheses) s["lift_margin"] = o.lift_margin;
   return s;
 }
 
@@ -165,6 +169,7 @@ ArticulatedModel coarse_model(const Preprocessed& pre, const PhaseOptions& optio
                {"vertices", model.num_vertices()},
                {"canonical_iou", silhouette_iou(model, c, footage.masks[c])},
                {"symmetric_pairs", model.symmetric_bones.size()},
+               {"pairs_reversed_by_image", shape.lifted.pairs_reversed_by_image},
                {"steps_s", shape.seconds},
                {"seconds", seconds_since(t0)}};
   AtomicFolder folder(entry);
@@ -280,6 +285,8 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                {"focal", model.camera.fx},
                {"mean_iou", mean_iou},
                {"min_iou", *std::min_element(ious.begin(), ious.end())},
+               {"mean_flow_error", report.mean_flow_error},
+               {"agreement", report.agreement},
                {"tracking_s", report.tracking_seconds},
                {"joint_s", report.joint_seconds},
                {"render_s", report.render_seconds},
@@ -321,37 +328,86 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
 
 }  // namespace
 
+namespace {
+
+// One lift's coarse and fine results.
+struct LiftRun {
+  PhaseOptions options;
+  std::string coarse_entry, fine_entry;
+  bool coarse_cached = false, fine_cached = false;
+  double coarse_s = 0, fine_s = 0;
+  ArticulatedModel coarse, model;
+  json fine_info;
+};
+
+}  // namespace
+
 PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
   options.Check();
   const auto t0 = std::chrono::steady_clock::now();
   set_thread_count(options.preprocess.threads);
   const Preprocessed pre = preprocess(options.preprocess, progress);
-  auto t1 = std::chrono::steady_clock::now();
-  std::string coarse_entry, fine_entry;
-  bool coarse_cached = false, fine_cached = false;
-  const ArticulatedModel coarse = coarse_model(pre, options, progress, &coarse_entry, &coarse_cached);
-  const double coarse_s = seconds_since(t1);
-  t1 = std::chrono::steady_clock::now();
-  const ArticulatedModel model =
-      fine_model(pre, coarse, coarse_entry, options, progress.sub(0, 0.97), &fine_entry, &fine_cached);
-  const double fine_s = seconds_since(t1);
 
+  // The lift asked for, and the other where the image cues order some pair differently.
+  std::vector<LiftRun> runs(1);
+  runs[0].options = options;
+  auto coarse_of = [&](LiftRun& r) {
+    const auto t1 = std::chrono::steady_clock::now();
+    r.coarse = coarse_model(pre, r.options, progress, &r.coarse_entry, &r.coarse_cached);
+    r.coarse_s = seconds_since(t1);
+  };
+  coarse_of(runs[0]);
+  const json coarse_info = json::parse(read_text(runs[0].coarse_entry + "/coarse.json"));
+  if (options.lift_hypotheses && coarse_info.value("pairs_reversed_by_image", 0) > 0) {
+    runs.emplace_back();
+    runs[1].options = options;
+    runs[1].options.coarse.lift.near_by_image = !options.coarse.lift.near_by_image;
+    coarse_of(runs[1]);
+  }
+  const double share = 0.97 / runs.size();
+  for (size_t k = 0; k < runs.size(); ++k) {
+    LiftRun& r = runs[k];
+    const auto t1 = std::chrono::steady_clock::now();
+    r.model = fine_model(pre, r.coarse, r.coarse_entry, r.options, progress.sub(k * share, (k + 1) * share),
+                         &r.fine_entry, &r.fine_cached);
+    r.fine_s = seconds_since(t1);
+    r.fine_info = json::parse(read_text(r.fine_entry + "/fine.json"));
+  }
+  size_t kept = 0;
+  if (runs.size() > 1 && runs[1].fine_info.value("agreement", 0.0) <
+                             runs[0].fine_info.value("agreement", 0.0) - options.lift_margin)
+    kept = 1;
+  const LiftRun& best = runs[kept];
+  const ArticulatedModel& model = best.model;
+
+  double coarse_s = 0, fine_s = 0;
+  for (const LiftRun& r : runs) coarse_s += r.coarse_s, fine_s += r.fine_s;
   const json phases = {{"preprocess_s", pre.seconds}, {"coarse_s", coarse_s}, {"fine_s", fine_s}};
-  Bundle bundle = make_bundle(model, pre.footage, phases, phase_settings(options));
+  Bundle bundle = make_bundle(model, pre.footage, phases, phase_settings(best.options));
   progress.report("fine", 0.98, "writing the bundle");
   write_bundle(options.out, bundle, [&](const std::string& folder) {
     if (!options.debug_pictures) return;
-    copy_pictures(coarse_entry, folder);
-    copy_pictures(fine_entry, folder);
+    copy_pictures(best.coarse_entry, folder);
+    copy_pictures(best.fine_entry, folder);
   });
   PhaseResult r;
   r.bundle = fs::absolute(options.out).lexically_normal().string();
-  r.summary = json::parse(read_text(fine_entry + "/fine.json"));
-  r.summary["coarse"] = json::parse(read_text(coarse_entry + "/coarse.json"));
+  r.summary = best.fine_info;
+  r.summary["coarse"] = json::parse(read_text(best.coarse_entry + "/coarse.json"));
+  json lifts = json::array();
+  for (size_t k = 0; k < runs.size(); ++k)
+    lifts.push_back({{"near_legs_by_image", runs[k].options.coarse.lift.near_by_image},
+                     {"agreement", runs[k].fine_info.value("agreement", 0.0)},
+                     {"mean_iou", runs[k].fine_info.value("mean_iou", 0.0)},
+                     {"mean_flow_error", runs[k].fine_info.value("mean_flow_error", 0.0)},
+                     {"kept", k == kept}});
+  r.summary["lifts"] = lifts;
   r.summary["canonical_frame"] = model.canonical_frame;
   r.summary["bundle"] = r.bundle;
   r.summary["frames"] = model.num_frames();
-  r.summary["from_cache"] = fine_cached;
+  bool cached = true;
+  for (const LiftRun& run : runs) cached = cached && run.fine_cached;
+  r.summary["from_cache"] = cached;
   r.summary["phases"] = phases;
   r.summary["seconds"] = seconds_since(t0);
   progress.report("fine", 1, "wrote " + r.bundle);

@@ -5,7 +5,8 @@
 //   run_coarse:  preprocess -> coarse shape (2D skeletons, canonical frame, lifted
 //                skeleton, coarse mesh) -> coarse fit -> per-frame root poses
 //   run_fine:    ... coarse -> motion and fine shape (tracking, then E-steps of the joint
-//                solve alternating with the skeleton update, the M-step)
+//                solve alternating with the skeleton update, the M-step); from two
+//                lifts where their near legs differ (lift_hypotheses), keeping the better
 //   run_reconstruct: all phases (the same as run_fine, named for the user)
 #pragma once
 
@@ -54,6 +55,15 @@ struct PhaseOptions {
   // 2200 vertices: PCK-T 69.9 / 68.6 / 62.9 at 1, 71.2 / 71.5 / 64.4 at 0.5
   // (docs/BENCHMARKS.md, segmentation section). Between 0 and 1.
   double box_mask_outside = 0.5;
+  // Which leg of each mirrored pair is nearer the camera is a guess the canonical frame's
+  // silhouette cannot settle (coarse/lift.h, near_by_image; LASR keeps the best of 16
+  // cameras for the same reason). With lift_hypotheses, when the image cues order some
+  // pair otherwise than it was found, the fine phase runs from both lifts, the one asked
+  // for (coarse.lift.near_by_image) and the other, and keeps the other only when its
+  // agreement with the footage over the clip (FineReport::agreement, the pose hypotheses'
+  // score) is lower by lift_margin. Twice the fine phase's time on such clips.
+  bool lift_hypotheses = true;
+  double lift_margin = 0.5;
 
   void Check() const;            // throws InputError naming the setting at fault
 };

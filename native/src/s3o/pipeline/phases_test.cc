@@ -1,8 +1,19 @@
 #include "s3o/pipeline/phases.h"
 
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "s3o/core/error.h"
+#include "s3o/core/files.h"
+#include "s3o/core/testing.h"
+#include "s3o/skeleton2d/test_shapes.h"
+
+namespace fs = std::filesystem;
 
 namespace s3o {
 namespace {
@@ -101,6 +112,91 @@ TEST(Phases, ABadBoxMaskLossIsNamed) {
     EXPECT_NE(std::string(e.what()).find("box_mask_silhouette_loss"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("scale"), std::string::npos) << e.what();
   }
+}
+
+TEST(Phases, ABadLiftMarginIsNamed) {
+  PhaseOptions o = options_with_threads(2);
+  for (const double bad : {-1.0, std::nan("")}) {
+    o.lift_margin = bad;
+    try {
+      o.Check();
+      FAIL() << "lift_margin " << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("lift_margin"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A quadruped with thin legs walking right: its pairs as found have a far leg first, so
+// the image cues order them otherwise (coarse/lift_test.cc), and there are two lifts.
+void write_thin_legged_walk(const std::string& folder, int frames) {
+  const cv::Size size(480, 300);
+  fs::create_directories(folder + "/frames");
+  fs::create_directories(folder + "/masks");
+  for (int t = 0; t < frames; ++t) {
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 0.5, 0, 60 + 4 * t, 0, 0.5, 60);
+    cv::Mat frame, mask;
+    cv::warpAffine(testing_shapes::quadruped_frame(size, 0, 1, 5), frame, shift, size, cv::INTER_NEAREST,
+                   cv::BORDER_CONSTANT, cv::Scalar(128, 128, 128));
+    cv::warpAffine(testing_shapes::quadruped(size, 0, 1, 5), mask, shift, size, cv::INTER_NEAREST);
+    char name[32];
+    std::snprintf(name, sizeof name, "/%05d.png", t);
+    cv::imwrite(folder + "/frames" + name, frame);
+    cv::imwrite(folder + "/masks" + name, mask);
+  }
+}
+
+PhaseOptions walk_options(const testing::TempDir& dir, const std::string& out) {
+  PhaseOptions o;
+  o.preprocess.footage.footage = dir / "clip/frames";
+  o.preprocess.footage.masks = dir / "clip/masks";
+  o.preprocess.cache_dir = dir / "cache";
+  o.preprocess.threads = 2;
+  o.coarse.mesh.target_vertices = 600;
+  o.fine.epochs = 1;
+  o.fine.rounds = 1;
+  o.learn_skeleton = false;
+  o.debug_pictures = false;
+  o.out = dir / out;
+  return o;
+}
+
+TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
+  testing::TempDir dir;
+  write_thin_legged_walk(dir / "clip", 4);
+  const PhaseResult both = run_fine(walk_options(dir, "both"));
+  const nlohmann::json& lifts = both.summary["lifts"];
+  ASSERT_EQ(lifts.size(), 2u) << both.summary.dump();
+  EXPECT_EQ(lifts[0]["near_legs_by_image"], false);  // the lift asked for first
+  EXPECT_EQ(lifts[1]["near_legs_by_image"], true);
+  EXPECT_GT(both.summary["coarse"]["pairs_reversed_by_image"].get<int>(), 0);
+  const double a0 = lifts[0]["agreement"], a1 = lifts[1]["agreement"];
+  EXPECT_GT(a0, 0);
+  EXPECT_GT(a1, 0);
+  EXPECT_NE(a0, a1);  // two different fits
+  const bool other = a1 < a0 - PhaseOptions().lift_margin;
+  EXPECT_EQ(lifts[1]["kept"], other);
+  EXPECT_EQ(lifts[0]["kept"], !other);
+  // The bundle says which lift it holds, and its summary is that fit's.
+  const auto settings = nlohmann::json::parse(read_text(both.bundle + "/reconstruction.json"))["settings"];
+  EXPECT_EQ(settings["near_legs_by_image"], other);
+  EXPECT_EQ(settings["lift_hypotheses"], true);
+  EXPECT_DOUBLE_EQ(both.summary["agreement"].get<double>(), other ? a1 : a0);
+
+  // A margin no fit can beat keeps the lift asked for; off, only that lift is fitted (and
+  // its cached fine result, keyed by the setting, is not reused for it).
+  PhaseOptions o = walk_options(dir, "margin");
+  o.lift_margin = 1e9;
+  const PhaseResult asked = run_fine(o);
+  EXPECT_EQ(asked.summary["lifts"][0]["kept"], true);
+  EXPECT_EQ(asked.summary["lifts"][1]["kept"], false);
+  o = walk_options(dir, "one");
+  o.lift_hypotheses = false;
+  o.coarse.lift.near_by_image = true;
+  const PhaseResult one = run_fine(o);
+  ASSERT_EQ(one.summary["lifts"].size(), 1u);
+  EXPECT_EQ(one.summary["lifts"][0]["near_legs_by_image"], true);
+  EXPECT_EQ(one.summary["lifts"][0]["kept"], true);
 }
 
 }  // namespace
