@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
 PENDING, RUNNING, DONE, FAILED, CANCELLED = "pending", "running", "done", "failed", "cancelled"
+OWN_PHASE = {"reconstruct": "fine"}  # the progress phase whose fractions are a step's own
 
 
 class Cancelled(Exception):
@@ -78,8 +79,13 @@ class Job:
         n = max(len(self.steps), 1)
         with self._lock:
             self.phase = str(phase)
-            self.step_fraction = f
-            self.fraction = max(self.fraction, (self.step_index + f) / n)
+            # A phase runs the ones before it first (reused from the cache, or made again, as
+            # the fine phase makes the other lift's coarse model): their reports say what is
+            # happening, but only the step's own phase moves the bar, else it would reach the
+            # step's end before the step's own work began. "reconstruct" ends with "fine".
+            if self.phase in (self.step_name, OWN_PHASE.get(self.step_name)):
+                self.step_fraction = f
+                self.fraction = max(self.fraction, (self.step_index + f) / n)
             self.message = str(message)
             self.updates += 1
 

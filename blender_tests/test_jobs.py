@@ -89,6 +89,26 @@ def body(c):
     c.check(len(glob.glob(os.path.join(cache_root, "runs", "*", "s3o_done.json"))) == 3,
             "three finished phases recorded")
 
+    # 1b. Reports of the phases a step runs first (the native fine phase reports its coarse
+    # model reused, or made for the other lift) do not move the bar; the step's own do.
+    def nested(progress, cancel):
+        progress("preprocess", 1.0, "reused")
+        progress("coarse", 1.0, "coarse model ready")
+        shown.append((nested_job.snapshot()["phase"], nested_job.snapshot()["message"]))
+        snaps.append(nested_job.snapshot()["fraction"])
+        progress("fine", 0.5, "half way")
+        snaps.append(nested_job.snapshot()["fraction"])
+        return {}
+    shown = []
+    snaps = []
+    nested_job = s3o.jobs.Job([s3o.jobs.Step("coarse", lambda progress, cancel: {}),
+                               s3o.jobs.Step("fine", nested)])
+    nested_job.run()
+    c.check(nested_job.state == "done" and snaps == [0.5, 0.75],
+            f"only the step's own phase moves the bar (0.5 at the fine step's start, 0.75 half way): {snaps}")
+    c.check(shown == [("coarse", "coarse model ready")],
+            f"a report that does not move the bar still says what is happening: {shown}")
+
     # 2. After a restart (module reloaded, file reopened) nothing is redone.
     common.forget_addon()
     bpy.ops.wm.open_mainfile(filepath=blend)

@@ -326,10 +326,6 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
   return model;
 }
 
-}  // namespace
-
-namespace {
-
 // One lift's coarse and fine results.
 struct LiftRun {
   PhaseOptions options;
