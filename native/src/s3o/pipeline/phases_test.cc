@@ -88,16 +88,21 @@ TEST(Phases, TheMaskSourceIsPartOfTheSettings) {
   EXPECT_NE(phase_settings(o), box);
 }
 
+// Check() refuses the options with an InputError that names `setting`.
+void expect_refused(const PhaseOptions& o, const std::string& setting, double bad) {
+  try {
+    o.Check();
+    ADD_FAILURE() << setting << " " << bad << " was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(setting), std::string::npos) << e.what();
+  }
+}
+
 TEST(Phases, AnOutsideFactorOutOfRangeIsNamed) {
   PhaseOptions o = options_with_threads(2);
   for (const double bad : {-0.1, 1.5}) {
     o.box_mask_outside = bad;
-    try {
-      o.Check();
-      FAIL() << "box_mask_outside " << bad << " was accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("box_mask_outside"), std::string::npos) << e.what();
-    }
+    expect_refused(o, "box_mask_outside", bad);
   }
 }
 
@@ -118,12 +123,7 @@ TEST(Phases, ABadLiftMarginIsNamed) {
   PhaseOptions o = options_with_threads(2);
   for (const double bad : {-1.0, std::nan("")}) {
     o.lift_margin = bad;
-    try {
-      o.Check();
-      FAIL() << "lift_margin " << bad << " was accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("lift_margin"), std::string::npos) << e.what();
-    }
+    expect_refused(o, "lift_margin", bad);
   }
 }
 
