@@ -238,6 +238,9 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
                             const Progress& progress, std::string* entry_out, bool* from_cache) {
   json settings = phase_settings(options);
   settings["coarse_entry"] = fs::path(coarse_entry).filename().string();
+  // One lift's fit does not depend on whether the other is tried: the same entry serves both.
+  settings.erase("lift_hypotheses");
+  settings.erase("lift_margin");
   const std::string entry = stage_entry(pre, "fine", settings, options.preprocess.cache_dir);
   *entry_out = entry;
   *from_cache = false;
@@ -330,10 +333,10 @@ ArticulatedModel fine_model(const Preprocessed& pre, const ArticulatedModel& coa
 struct LiftRun {
   PhaseOptions options;
   std::string coarse_entry, fine_entry;
-  bool coarse_cached = false, fine_cached = false;
+  bool fine_cached = false;
   double coarse_s = 0, fine_s = 0;
   ArticulatedModel coarse, model;
-  json fine_info;
+  json coarse_info, fine_info;  // coarse.json and fine.json of the entries
 };
 
 }  // namespace
@@ -349,12 +352,12 @@ PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
   runs[0].options = options;
   auto coarse_of = [&](LiftRun& r) {
     const auto t1 = std::chrono::steady_clock::now();
-    r.coarse = coarse_model(pre, r.options, progress, &r.coarse_entry, &r.coarse_cached);
+    r.coarse = coarse_model(pre, r.options, progress, &r.coarse_entry, nullptr);
     r.coarse_s = seconds_since(t1);
+    r.coarse_info = json::parse(read_text(r.coarse_entry + "/coarse.json"));
   };
   coarse_of(runs[0]);
-  const json coarse_info = json::parse(read_text(runs[0].coarse_entry + "/coarse.json"));
-  if (options.lift_hypotheses && coarse_info.value("pairs_reversed_by_image", 0) > 0) {
+  if (options.lift_hypotheses && runs[0].coarse_info.value("pairs_reversed_by_image", 0) > 0) {
     runs.emplace_back();
     runs[1].options = options;
     runs[1].options.coarse.lift.near_by_image = !options.coarse.lift.near_by_image;
@@ -389,7 +392,7 @@ PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
   PhaseResult r;
   r.bundle = fs::absolute(options.out).lexically_normal().string();
   r.summary = best.fine_info;
-  r.summary["coarse"] = json::parse(read_text(best.coarse_entry + "/coarse.json"));
+  r.summary["coarse"] = best.coarse_info;
   json lifts = json::array();
   for (size_t k = 0; k < runs.size(); ++k)
     lifts.push_back({{"near_legs_by_image", runs[k].options.coarse.lift.near_by_image},

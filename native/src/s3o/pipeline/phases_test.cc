@@ -183,13 +183,14 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   EXPECT_EQ(settings["lift_hypotheses"], true);
   EXPECT_DOUBLE_EQ(both.summary["agreement"].get<double>(), other ? a1 : a0);
 
-  // A margin no fit can beat keeps the lift asked for; off, only that lift is fitted (and
-  // its cached fine result, keyed by the setting, is not reused for it).
+  // A margin no fit can beat keeps the lift asked for; off, only that lift is fitted. Each
+  // lift's fit is cached apart from these settings, so both runs reuse the first run's.
   PhaseOptions o = walk_options(dir, "margin");
   o.lift_margin = 1e9;
   const PhaseResult asked = run_fine(o);
   EXPECT_EQ(asked.summary["lifts"][0]["kept"], true);
   EXPECT_EQ(asked.summary["lifts"][1]["kept"], false);
+  EXPECT_EQ(asked.summary["from_cache"], true);
   o = walk_options(dir, "one");
   o.lift_hypotheses = false;
   o.coarse.lift.near_by_image = true;
@@ -197,6 +198,7 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   ASSERT_EQ(one.summary["lifts"].size(), 1u);
   EXPECT_EQ(one.summary["lifts"][0]["near_legs_by_image"], true);
   EXPECT_EQ(one.summary["lifts"][0]["kept"], true);
+  EXPECT_EQ(one.summary["from_cache"], true);
 }
 
 }  // namespace
