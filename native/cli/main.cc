@@ -59,13 +59,7 @@ class Reporter {
       if (fraction >= 1) std::fprintf(stderr, "\n");
       std::fflush(stderr);
     } else {
-      // A line when the phase changes, every 10 percent, and at its end.
-      const bool new_phase = phase != last_phase_;
-      if (new_phase || percent >= last_percent_ + 10 || (percent == 100 && last_percent_ < 100)) {
-        std::fprintf(stderr, "%s %3d%% %s\n", phase.c_str(), percent, message.c_str());
-        last_phase_ = phase;
-        last_percent_ = percent;
-      }
+      if (log_.take(phase, percent)) std::fprintf(stderr, "%s %3d%% %s\n", phase.c_str(), percent, message.c_str());
     }
   }
   void finish() {
@@ -74,8 +68,7 @@ class Reporter {
 
  private:
   bool tty_, quiet_;
-  std::string last_phase_;
-  int last_percent_ = -100;
+  s3o::ProgressLog log_;
 };
 
 // "X0,Y0,X1,Y1" (original pixels) as numbers; InputError naming --box.

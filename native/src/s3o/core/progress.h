@@ -63,10 +63,40 @@ class Progress {
     return p;
   }
 
+  // A view of this progress whose messages begin with `prefix`, to say which of two runs
+  // of one phase is reporting (pipeline/phases.cc: the second lift's coarse model).
+  Progress prefixed(const std::string& prefix) const {
+    Progress p = *this;
+    if (fn_) {
+      ProgressFn outer = fn_;
+      p.fn_ = [outer, prefix](const std::string& phase, double f, const std::string& m) {
+        outer(phase, f, prefix + m);
+      };
+    }
+    return p;
+  }
+
  private:
   ProgressFn fn_;
   std::shared_ptr<CancelToken> token_;
   std::shared_ptr<std::mutex> mutex_ = std::make_shared<std::mutex>();
+};
+
+// Which reports a plain log (the CLI's output to a pipe or a file) prints: a phase's first,
+// one every 10 points, its end, and a phase begun again (its percentage falling by 10 points
+// or more, as when the fine phase builds the second lift's coarse model).
+class ProgressLog {
+ public:
+  bool take(const std::string& phase, int percent) {
+    const bool show = phase != phase_ || percent >= percent_ + 10 || percent <= percent_ - 10 ||
+                      (percent == 100 && percent_ < 100);
+    if (show) phase_ = phase, percent_ = percent;
+    return show;
+  }
+
+ private:
+  std::string phase_;
+  int percent_ = -100;
 };
 
 }  // namespace s3o

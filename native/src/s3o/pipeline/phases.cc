@@ -350,25 +350,31 @@ PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
   // The lift asked for, and the other where the image cues order some pair differently.
   std::vector<LiftRun> runs(1);
   runs[0].options = options;
-  auto coarse_of = [&](LiftRun& r) {
+  // With two lifts, their messages say which lift reports (the coarse phase runs twice).
+  auto lift_label = [&](size_t k) {
+    return "lift " + std::to_string(k + 1) + " of 2 (" +
+           (runs[k].options.coarse.lift.near_by_image ? "near legs by the image" : "legs as found") + "): ";
+  };
+  auto coarse_of = [&](LiftRun& r, const Progress& p) {
     const auto t1 = std::chrono::steady_clock::now();
-    r.coarse = coarse_model(pre, r.options, progress, &r.coarse_entry, nullptr);
+    r.coarse = coarse_model(pre, r.options, p, &r.coarse_entry, nullptr);
     r.coarse_s = seconds_since(t1);
     r.coarse_info = json::parse(read_text(r.coarse_entry + "/coarse.json"));
   };
-  coarse_of(runs[0]);
+  coarse_of(runs[0], progress);
   if (options.lift_hypotheses && runs[0].coarse_info.value("pairs_reversed_by_image", 0) > 0) {
     runs.emplace_back();
     runs[1].options = options;
     runs[1].options.coarse.lift.near_by_image = !options.coarse.lift.near_by_image;
-    coarse_of(runs[1]);
+    coarse_of(runs[1], progress.prefixed(lift_label(1)));
   }
   const double share = 0.97 / runs.size();
   for (size_t k = 0; k < runs.size(); ++k) {
     LiftRun& r = runs[k];
     const auto t1 = std::chrono::steady_clock::now();
-    r.model = fine_model(pre, r.coarse, r.coarse_entry, r.options, progress.sub(k * share, (k + 1) * share),
-                         &r.fine_entry, &r.fine_cached);
+    const Progress sub = progress.sub(k * share, (k + 1) * share);
+    r.model = fine_model(pre, r.coarse, r.coarse_entry, r.options,
+                         runs.size() > 1 ? sub.prefixed(lift_label(k)) : sub, &r.fine_entry, &r.fine_cached);
     r.fine_s = seconds_since(t1);
     r.fine_info = json::parse(read_text(r.fine_entry + "/fine.json"));
   }

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -127,6 +129,17 @@ TEST(Phases, ABadLiftMarginIsNamed) {
   }
 }
 
+struct Report {
+  std::string phase;
+  double fraction;
+  std::string message;
+};
+
+Progress recorder(std::vector<Report>* out) {
+  return Progress([out](const std::string& phase, double f, const std::string& m) { out->push_back({phase, f, m}); },
+                  nullptr);
+}
+
 // A quadruped with thin legs walking right: its pairs as found have a far leg first, so
 // the image cues order them otherwise (coarse/lift_test.cc), and there are two lifts.
 void write_thin_legged_walk(const std::string& folder, int frames) {
@@ -164,7 +177,8 @@ PhaseOptions walk_options(const testing::TempDir& dir, const std::string& out) {
 TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   testing::TempDir dir;
   write_thin_legged_walk(dir / "clip", 4);
-  const PhaseResult both = run_fine(walk_options(dir, "both"));
+  std::vector<Report> reports;
+  const PhaseResult both = run_fine(walk_options(dir, "both"), recorder(&reports));
   const nlohmann::json& lifts = both.summary["lifts"];
   ASSERT_EQ(lifts.size(), 2u) << both.summary.dump();
   EXPECT_EQ(lifts[0]["near_legs_by_image"], false);  // the lift asked for first
@@ -182,6 +196,31 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   EXPECT_EQ(settings["near_legs_by_image"], other);
   EXPECT_EQ(settings["lift_hypotheses"], true);
   EXPECT_DOUBLE_EQ(both.summary["agreement"].get<double>(), other ? a1 : a0);
+  // The messages say which lift reports: the second lift's coarse model, and both fits,
+  // the first lift's fit before the second's, with the fine phase's bar never going back.
+  const std::string first = "lift 1 of 2 (legs as found): ", second = "lift 2 of 2 (near legs by the image): ";
+  auto starts = [](const Report& r, const std::string& p) { return r.message.rfind(p, 0) == 0; };
+  int second_coarse = 0, first_fine = 0, second_fine = 0;
+  double last = 0;
+  for (const Report& r : reports) {
+    if (r.phase == "coarse") {
+      EXPECT_FALSE(starts(r, first)) << r.message;
+      second_coarse += starts(r, second);
+    }
+    if (r.phase != "fine" || r.fraction >= 0.98) continue;  // the bundle's own lines
+    EXPECT_GE(r.fraction, last) << r.message;
+    last = r.fraction;
+    if (starts(r, first)) {
+      ++first_fine;
+      EXPECT_EQ(second_fine, 0) << r.message;
+    } else {
+      EXPECT_TRUE(starts(r, second)) << r.message;
+      ++second_fine;
+    }
+  }
+  EXPECT_GT(second_coarse, 0);
+  EXPECT_GT(first_fine, 0);
+  EXPECT_GT(second_fine, 0);
 
   // A margin no fit can beat keeps the lift asked for; off, only that lift is fitted. Each
   // lift's fit is cached apart from these settings, so both runs reuse the first run's.
@@ -194,8 +233,11 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   o = walk_options(dir, "one");
   o.lift_hypotheses = false;
   o.coarse.lift.near_by_image = true;
-  const PhaseResult one = run_fine(o);
+  reports.clear();
+  const PhaseResult one = run_fine(o, recorder(&reports));
   ASSERT_EQ(one.summary["lifts"].size(), 1u);
+  for (const Report& r : reports) EXPECT_EQ(r.message.rfind("lift ", 0), std::string::npos) << r.message;
+  EXPECT_FALSE(reports.empty());
   EXPECT_EQ(one.summary["lifts"][0]["near_legs_by_image"], true);
   EXPECT_EQ(one.summary["lifts"][0]["kept"], true);
   EXPECT_EQ(one.summary["from_cache"], true);
