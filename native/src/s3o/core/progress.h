@@ -51,13 +51,15 @@ class Progress {
   bool cancelled() const { return token_ && token_->cancelled(); }
   const std::shared_ptr<CancelToken>& token() const { return token_; }
 
-  // A view of this progress that maps [0, 1] of a sub-step onto [begin, end] of the phase.
-  Progress sub(double begin, double end) const {
+  // A view of this progress that maps [0, 1] of a sub-step onto [begin, end] of the phase;
+  // with `only_phase`, only that phase's reports (the others are steps with a bar of their
+  // own, as the M-step's skeleton_update inside each lift's share of the fine phase).
+  Progress sub(double begin, double end, const std::string& only_phase = "") const {
     Progress p = *this;
     if (fn_) {
       ProgressFn outer = fn_;
-      p.fn_ = [outer, begin, end](const std::string& phase, double f, const std::string& m) {
-        outer(phase, begin + (end - begin) * f, m);
+      p.fn_ = [outer, begin, end, only_phase](const std::string& phase, double f, const std::string& m) {
+        outer(phase, only_phase.empty() || phase == only_phase ? begin + (end - begin) * f : f, m);
       };
     }
     return p;

@@ -30,6 +30,15 @@ TEST(Progress, ASubStepMapsItsFractionOntoItsShare) {
   EXPECT_DOUBLE_EQ(lines[1].fraction, 0.625);
   EXPECT_DOUBLE_EQ(lines[2].fraction, 1);
   EXPECT_EQ(lines[0].message, "half way");
+  // Mapping one phase only: the others keep their own fraction.
+  lines.clear();
+  const Progress lift = p.sub(0.5, 1, "fine");
+  lift.report("fine", 0, "fit");
+  lift.report("skeleton_update", 0.25, "M-step");
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_DOUBLE_EQ(lines[0].fraction, 0.5);
+  EXPECT_DOUBLE_EQ(lines[1].fraction, 0.25);
+  EXPECT_EQ(lines[1].phase, "skeleton_update");
 }
 
 TEST(Progress, APrefixedViewNamesItsRunAndKeepsTheRest) {

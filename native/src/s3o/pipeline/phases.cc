@@ -372,7 +372,7 @@ PhaseResult run_fine(const PhaseOptions& options, const Progress& progress) {
   for (size_t k = 0; k < runs.size(); ++k) {
     LiftRun& r = runs[k];
     const auto t1 = std::chrono::steady_clock::now();
-    const Progress sub = progress.sub(k * share, (k + 1) * share);
+    const Progress sub = progress.sub(k * share, (k + 1) * share, "fine");
     r.model = fine_model(pre, r.coarse, r.coarse_entry, r.options,
                          runs.size() > 1 ? sub.prefixed(lift_label(k)) : sub, &r.fine_entry, &r.fine_cached);
     r.fine_s = seconds_since(t1);
