@@ -27,7 +27,7 @@ OPTIONAL_KWARGS = {
     "canonical_frame": ("canonical_frame",),
 }
 ANY_KWARGS = "**"  # accepted_kwargs of a function taking **kwargs: the first name of each
-BASE_KWARGS = ("working_size", "fps", "flow", "threads")
+BASE_KWARGS = ("working_size", "subject_size", "fps", "flow", "threads")
 
 
 class PlanError(Exception):
@@ -91,7 +91,7 @@ def phase_kwargs(fn, phase, footage, masks, settings, cache_root, out):
 
 def settings_for(phase, settings):
     """The settings a phase's result depends on, so changing t_o reruns the fine phase only."""
-    keys = ["working_size", "fps", "flow"]
+    keys = ["working_size", "subject_size", "fps", "flow"]
     if phase != "preprocess":
         keys += ["mesh_vertices", "near_by_image"]  # coarse settings: fine starts from its result
     if phase in ("fine", "reconstruct"):

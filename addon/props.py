@@ -55,6 +55,10 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
                                    "(24 for a folder)")
     working_size: IntProperty(name="Working Resolution", default=480, min=64, max=4096,
                               description="Long side in pixels the phases work at")
+    subject_size: IntProperty(name="Subject Size", default=55, min=0, max=4096,
+                              description="Where the subject is smaller than this many pixels "
+                                          "across, the phases work at a higher resolution (up to "
+                                          "the footage's own); 0 never raises it")
     flow: EnumProperty(name="Optical Flow", items=FLOW_ITEMS, default="dis")
     mesh_vertices: IntProperty(name="Mesh Resolution", default=2000, min=100, max=200000,
                                description="About how many vertices the reconstructed mesh has")
@@ -127,7 +131,8 @@ class S3OSceneSettings(bpy.types.PropertyGroup):
 
     def native_settings(self):
         """Keyword settings for the phases (see phases.py)."""
-        return {"working_size": self.working_size, "fps": self.fps if self.fps > 0 else None,
+        return {"working_size": self.working_size, "subject_size": self.subject_size,
+                "fps": self.fps if self.fps > 0 else None,
                 "flow": self.flow, "threads": self.threads, "mesh_vertices": self.mesh_vertices,
                 "merge_threshold": round(self.merge_threshold, 4),
                 "rest_prior": round(self.rest_prior, 4), "texture": round(self.texture, 4),

@@ -76,6 +76,7 @@ class S3O_PT_phases(_Panel, bpy.types.Panel):
         st = native.status()
         col = layout.column()
         col.prop(s, "working_size", text="Working Size")
+        col.prop(s, "subject_size", text="Subject Size")
         col.prop(s, "flow", text="Flow")
         col.prop(s, "mesh_vertices", text="Vertices")
         col.prop(s, "merge_threshold", text="Granularity t_o")

@@ -383,15 +383,15 @@ def _check(footage, masks):
     for what, p in (("footage", footage), ("masks", masks)):
         if not os.path.exists(p):
             raise InputError(f"The {{what}} {{p}} does not exist.")
-def preprocess(footage, masks, cache=None, working_size=480, fps=None, flow="dis", threads=0, progress=None, cancel=None):
+def preprocess(footage, masks, cache=None, working_size=480, subject_size=55, fps=None, flow="dis", threads=0, progress=None, cancel=None):
     _check(footage, masks)
-    CALLS.append(("preprocess", dict(working_size=working_size, flow=flow, cache=cache)))
+    CALLS.append(("preprocess", dict(working_size=working_size, subject_size=subject_size, flow=flow, cache=cache)))
     _work("preprocess", progress, cancel)
     return {{"cache_entry": cache, "frames": len(os.listdir(masks)), "from_cache": False, "seconds": 0.0}}
 def _bundle_phase(name):
     # As the native module: settings as **kwargs, unknown names refused.
     def fn(footage, masks, out, *, progress=None, cancel=None, **kwargs):
-        unknown = set(kwargs) - {{"cache", "working_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "near_by_image", "lift_hypotheses", "canonical_frame", "masks_from_box"}}
+        unknown = set(kwargs) - {{"cache", "working_size", "subject_size", "fps", "flow", "threads", "mesh_vertices", "merge_threshold", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "near_by_image", "lift_hypotheses", "canonical_frame", "masks_from_box"}}
         if unknown:
             raise InputError(f"unknown setting {{sorted(unknown)}}")
         _check(footage, masks)
@@ -404,7 +404,8 @@ def _bundle_phase(name):
                                  near_by_image=kwargs.get("near_by_image"),
                                  lift_hypotheses=kwargs.get("lift_hypotheses"),
                                  canonical_frame=kwargs.get("canonical_frame"),
-                                 masks_from_box=kwargs.get("masks_from_box", False))))
+                                 masks_from_box=kwargs.get("masks_from_box", False),
+                                 subject_size=kwargs.get("subject_size"))))
         _work(name, progress, cancel)
         shutil.copytree(os.environ["S3O_FAKE_BUNDLE"], out, dirs_exist_ok=True)
         # as the library's summaries say which frame was lifted, among which side views

@@ -81,7 +81,7 @@ def body(c):
                              "import s3o_native as n; print('PHASES', all(hasattr(n, p) for p in "
                              "('preprocess', 'coarse', 'fine')))"], capture_output=True, text=True)
         has_phases = "PHASES True" in r0.stdout
-    rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160",
+    rc, errors, said, r = batch("--footage", fdir, "--masks", mdir, "--working-size", "160", "--subject-size", "0",
                                 "--merge-threshold", "0.9", "--rest-prior", "1", "--texture", "5", "--limb-plane", "0",
                                 "--midline-plane", "7.5", "--laplacian", "3", "--near-legs-by-image",
                                 "--no-lift-hypotheses", "--out", os.path.join(out, "phases.blend"), timeout=600)
@@ -94,6 +94,7 @@ def body(c):
         fine = [m["settings"] for m in metas if "fine_s" in m.get("phases", {})]
         c.check(len(fine) == 1 and fine[0].get("merge_threshold") == 0.9 and
                 fine[0].get("rest_prior") == 1 and fine[0].get("working_size") == 160 and
+                fine[0].get("subject_size") == 0 and
                 fine[0].get("texture") == 5 and fine[0].get("limb_plane") == 0 and
                 fine[0].get("midline_plane") == 7.5 and fine[0].get("laplacian") == 3 and
                 fine[0].get("lift_hypotheses") is False,
@@ -147,6 +148,7 @@ def body(c):
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--limb-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--midline-plane", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--laplacian", "-1"],
+        ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--subject-size", "-1"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--texture", "2000"],
         ["--bundle", bundle, "--out", os.path.join(tmp, "x.blend"), "--canonical-frame", "-2"],
         ["--folder", folder, "--out-dir", out2, "--canonical-frame", "3"],  # a frame of one clip
@@ -173,6 +175,8 @@ def body(c):
     a = mod.parse(["--bundle", bundle, "--out", os.path.join(tmp, "x.blend")])
     c.check((a.merge_threshold, a.texture, a.limb_plane, a.midline_plane, a.laplacian) == (0.99, 10.0, 15.0, 0.0, 8.0),
             f"t_o, texture, limb plane, midline plane (off) and Laplacian default to the library's: {a}")
+    c.check(a.subject_size == 55 and mod.settings(a).get("subject_size") == 55,
+            f"the subject size defaults to the library's (FootageOptions): {mod.settings(a)}")
     c.check(a.near_by_image is False and mod.settings(a).get("near_by_image") is False,
             f"near legs by image is off by default, as the library's: {mod.settings(a)}")
     c.check(mod.settings(a).get("lift_hypotheses") is True,

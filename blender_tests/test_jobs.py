@@ -49,6 +49,8 @@ def body(c):
     s.texture, s.limb_plane, s.midline_plane, s.laplacian, s.near_by_image = 5.0, 0.0, 7.5, 1.0, True
     c.check(s.lift_hypotheses is True, "both lifts are tried by default, as the library does")
     s.lift_hypotheses = False
+    c.check(s.subject_size == 55, "the subject size defaults to the library's (FootageOptions)")
+    s.subject_size = 40
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     cache_root = os.path.join(tmp, "s3o_cache")
     c.check(s3o.operators.cache_root(ctx) == cache_root, "the cache sits beside the .blend")
@@ -66,6 +68,8 @@ def body(c):
     c.check(snap["updates"] == 30, f"every progress call arrived ({snap['updates']} of 30)")
     c.check(not job.alive, "the worker thread has ended")
     calls = {name: kw for name, kw in fake.CALLS}
+    c.check(calls["preprocess"]["subject_size"] == 40 and calls["fine"]["subject_size"] == 40,
+            f"the subject size reaches the preprocessing and the phases: {calls}")
     c.check(calls["coarse"]["mesh_vertices"] == 1500 and
             abs(calls["fine"]["merge_threshold"] - 0.95) < 1e-6 and calls["fine"]["rest_prior"] == 4.0,
             f"mesh resolution, t_o and the rest prior reach the phases (taken as **kwargs): {calls}")

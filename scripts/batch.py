@@ -104,6 +104,9 @@ def parse(argv):
     p.add_argument("--phases", default="all", choices=["coarse", "fine", "all"],
                    help="the last phase to run (default all)")
     p.add_argument("--working-size", type=int, default=480)
+    p.add_argument("--subject-size", type=int, default=55,
+                   help="raise the working resolution (up to the original) until the subject is "
+                        "at least this many pixels across in nine frames of ten (0 = never)")
     p.add_argument("--fps", type=float, default=None, help="frame rate of a frame folder")
     p.add_argument("--flow", default="dis")
     p.add_argument("--threads", type=int, default=0)
@@ -188,6 +191,8 @@ def parse(argv):
         args.strokes = value
     if args.working_size < 64:
         raise BatchError("--working-size must be at least 64 pixels.")
+    if not 0 <= args.subject_size <= 8192:
+        raise BatchError("--subject-size must lie between 0 (never raise the resolution) and 8192 pixels.")
     if not 0.0 < args.merge_threshold < 1.0:
         raise BatchError("--merge-threshold must lie between 0 and 1.")
     if not 0.0 <= args.rest_prior <= 100.0:
@@ -203,7 +208,8 @@ def parse(argv):
 
 
 def settings(args):
-    return {"working_size": args.working_size, "fps": args.fps, "flow": args.flow,
+    return {"working_size": args.working_size, "subject_size": args.subject_size,
+            "fps": args.fps, "flow": args.flow,
             "threads": args.threads, "mesh_vertices": args.mesh_vertices,
             "merge_threshold": args.merge_threshold, "rest_prior": args.rest_prior,
             "texture": args.texture, "limb_plane": args.limb_plane,

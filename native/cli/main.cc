@@ -107,7 +107,7 @@ struct CommonArgs {
   std::string footage, masks, out, cache, flow = "dis", dis_preset = "medium";
   std::string box, strokes;
   int box_frame = 0;
-  int threads = 0, working_size = 480;
+  int threads = 0, working_size = 480, subject_size = s3o::FootageOptions().subject_size;
   double fps = 0;
   bool quiet = false, json_output = false;
   // Phase settings.
@@ -145,6 +145,7 @@ struct CommonArgs {
     o.footage.footage = footage;
     o.footage.masks = masks;
     o.footage.working_size = working_size;
+    o.footage.subject_size = subject_size;
     if (fps > 0) o.footage.fps = fps;
     o.flow.method = flow;
     o.flow.dis_preset = dis_preset;
@@ -247,6 +248,10 @@ void add_common(CLI::App* cmd, CommonArgs& a, bool out_required) {
   cmd->add_option("--threads", a.threads, "worker threads, 0 = all cores")->capture_default_str();
   cmd->add_option("--working-size", a.working_size,
                   "long side of the working resolution in pixels, 0 = original")
+      ->capture_default_str();
+  cmd->add_option("--subject-size", a.subject_size,
+                  "raise the working resolution (up to the original) until the subject is at least "
+                  "this many pixels across in nine frames of ten, 0 = never")
       ->capture_default_str();
   cmd->add_option("--fps", a.fps, "frame rate of a frame folder (a video's own rate is read)");
   cmd->add_option("--flow", a.flow, "optical flow: dis, farneback, deepflow, pcaflow, tvl1, rlof")

@@ -235,12 +235,14 @@ s3o::Bundle bundle_from_python(const py::dict& d) {
 
 s3o::PreprocessOptions preprocess_options(const std::string& footage, const std::string& masks,
                                           const std::optional<std::string>& cache, int working_size,
-                                          std::optional<double> fps, const std::string& flow,
-                                          const std::string& dis_preset, int threads) {
+                                          int subject_size, std::optional<double> fps,
+                                          const std::string& flow, const std::string& dis_preset,
+                                          int threads) {
   s3o::PreprocessOptions o;
   o.footage.footage = footage;
   o.footage.masks = masks;
   o.footage.working_size = working_size;
+  o.footage.subject_size = subject_size;
   o.footage.fps = fps;
   o.flow.method = flow;
   o.flow.dis_preset = dis_preset;
@@ -257,7 +259,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
     return kw.contains(key) && !kw[key].is_none() ? kw[key].cast<T>() : fallback;
   };
   static const std::set<std::string> known = {
-      "cache", "working_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
+      "cache", "working_size", "subject_size", "fps", "flow", "dis_preset", "threads", "canonical_frame",
       "mesh_vertices", "symmetry", "fresh", "debug_pictures", "merge_threshold", "epochs",
       "learn_skeleton", "rest_prior", "texture", "limb_plane", "midline_plane", "laplacian", "box", "box_frame",
       "strokes", "masks_from_box", "near_by_image", "lift_hypotheses"};
@@ -272,7 +274,9 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
                                     get("cache", std::string()).empty()
                                         ? std::optional<std::string>()
                                         : std::optional<std::string>(get("cache", std::string())),
-                                    get("working_size", 480), fps, get("flow", std::string("dis")),
+                                    get("working_size", 480),
+                                    get("subject_size", s3o::FootageOptions().subject_size), fps,
+                                    get("flow", std::string("dis")),
                                     get("dis_preset", std::string("medium")), get("threads", 0));
   o.coarse.canonical.frame = get("canonical_frame", -1);
   o.coarse.mesh.target_vertices = get("mesh_vertices", 2000);
@@ -389,11 +393,11 @@ PYBIND11_MODULE(s3o_native, m) {
   m.def(
       "preprocess",
       [](const std::string& footage, const std::string& masks, std::optional<std::string> cache,
-         int working_size, std::optional<double> fps, const std::string& flow,
+         int working_size, int subject_size, std::optional<double> fps, const std::string& flow,
          const std::string& dis_preset, int threads, py::object progress,
          std::shared_ptr<s3o::CancelToken> cancel, std::optional<std::string> out, bool arrays) {
-        const auto options = preprocess_options(footage, masks, cache, working_size, fps, flow,
-                                                dis_preset, threads);
+        const auto options = preprocess_options(footage, masks, cache, working_size, subject_size,
+                                                fps, flow, dis_preset, threads);
         PythonProgress runner(progress, cancel);
         auto p = runner.run([&](const s3o::Progress& pr) {
           auto result = std::make_shared<s3o::Preprocessed>(s3o::preprocess(options, pr));
@@ -412,16 +416,20 @@ PYBIND11_MODULE(s3o_native, m) {
         return d;
       },
       py::arg("footage"), py::arg("masks"), py::arg("cache") = py::none(),
-      py::arg("working_size") = 480, py::arg("fps") = py::none(), py::arg("flow") = "dis",
+      py::arg("working_size") = 480, py::arg("subject_size") = s3o::FootageOptions().subject_size,
+      py::arg("fps") = py::none(), py::arg("flow") = "dis",
       py::arg("dis_preset") = "medium", py::arg("threads") = 0, py::arg("progress") = py::none(),
       py::arg("cancel") = nullptr, py::arg("out") = py::none(), py::arg("arrays") = false,
       "Read footage and masks, compute forward/backward optical flow, cache them.\n"
+      "working_size is the long side of the working resolution (0 = original); where the\n"
+      "subject is smaller than subject_size pixels across in more than one frame of ten, the\n"
+      "resolution rises toward the original (0 = never).\n"
       "Returns a summary dict; with arrays=True also images (T,H,W,3 BGR uint8), masks\n"
       "(T,H,W uint8), flow_forward/flow_backward (T-1,H,W,2 float32) and valid_* (T-1,H,W).");
 
   def_phase(m, "coarse", &s3o::run_coarse,
             "The coarse phase into the bundle folder `out`. Settings as keywords: cache,\n"
-            "working_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
+            "working_size, subject_size, fps, flow, dis_preset, threads, canonical_frame (-1 = auto),\n"
             "mesh_vertices, symmetry, near_by_image (lift the lower, longer leg of each mirrored\n"
             "pair toward the camera; off by default), fresh, debug_pictures, masks_from_box (the masks were\n"
             "made by masks(): every fit then uses the silhouette loss meant for made masks;\n"

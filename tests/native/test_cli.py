@@ -31,7 +31,7 @@ def test_unknown_subcommand_and_missing_arguments_are_exit_2(cli):
 def test_preprocess_writes_cache_and_report_then_reuses(cli, clip, tmp_path):
     frames, masks = clip
     args = ["preprocess", "--footage", frames, "--masks", masks, "--cache", tmp_path / "cache",
-            "--working-size", 80, "--json"]
+            "--working-size", 80, "--subject-size", 0, "--json"]
     first = run(cli, *args, "--out", tmp_path / "report")
     assert first.returncode == 0, first.stderr
     summary = json.loads(first.stdout)

@@ -20,7 +20,7 @@ def test_preprocess_returns_arrays_and_reuses_the_cache(native, tmp_path):
     frames, masks = write_clip(tmp_path / "clip", frames=5, size=(320, 192), speed=4)
     calls = []
     r = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160,
-                          progress=lambda p, f, m: calls.append((p, f, m)), arrays=True)
+                          subject_size=0, progress=lambda p, f, m: calls.append((p, f, m)), arrays=True)
     assert r["frames"] == 5 and not r["from_cache"]
     assert r["working_size"] == [160, 96] and r["original_size"] == [320, 192]
     assert r["images"].shape == (5, 96, 160, 3) and r["images"].dtype == np.uint8
@@ -31,8 +31,16 @@ def test_preprocess_returns_arrays_and_reuses_the_cache(native, tmp_path):
     assert abs(np.median(r["flow_forward"][1][inside][:, 0]) - 2.0) < 0.3
     assert abs(np.median(r["flow_forward"][1][inside][:, 1])) < 0.3
     assert calls and calls[-1][1] == 1.0 and all(c[0] == "preprocess" for c in calls)
-    again = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160)
+    again = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160,
+                              subject_size=0)
     assert again["from_cache"] and again["cache_entry"] == r["cache_entry"]
+    # The disc is under 55 pixels across at 160 wide, so by default the resolution rises.
+    raised = native.preprocess(str(frames), str(masks), cache=str(tmp_path / "cache"), working_size=160)
+    assert 160 < raised["working_size"][0] <= 320 and not raised["from_cache"]
+    # the summary gives the subject's size in its smaller frames: under 55 as asked, 55 raised
+    sizes = sorted(np.sqrt((r["masks"] > 0).sum(axis=(1, 2))))
+    assert r["subject_pixels"] == pytest.approx(sizes[0], abs=0.01) and r["subject_pixels"] < 55
+    assert raised["subject_pixels"] == pytest.approx(55, abs=1.5)
 
 
 def test_cancel_from_another_thread_stops_the_work(native, tmp_path):

@@ -129,6 +129,9 @@ void FootageOptions::Check() const {
   require(working_size == 0 || (working_size >= 64 && working_size <= 8192),
           "the working size must be 0 (original) or between 64 and 8192 pixels, not " +
               std::to_string(working_size));
+  require(subject_size >= 0 && subject_size <= 8192,
+          "the subject size must be 0 (no rise) or at most 8192 pixels, not " +
+              std::to_string(subject_size));
   require(!fps || (*fps > 0 && std::isfinite(*fps)),
           "the frame rate (--fps) must be a positive number");
   std::error_code ec;
@@ -160,6 +163,27 @@ std::string files_fingerprint(const std::string& path) {
 
 std::string footage_fingerprint(const FootageOptions& options) {
   return "footage=" + files_fingerprint(options.footage) + "|masks=" + files_fingerprint(options.masks);
+}
+
+double smaller_frames_size(std::vector<double> sizes) {
+  sizes.erase(std::remove_if(sizes.begin(), sizes.end(), [](double s) { return !(s > 0); }),
+              sizes.end());
+  if (sizes.empty()) return 0;
+  const auto k = sizes.begin() + static_cast<std::ptrdiff_t>(0.1 * (sizes.size() - 1));
+  std::nth_element(sizes.begin(), k, sizes.end());
+  return *k;
+}
+
+double working_scale(cv::Size original, const std::vector<double>& subject_sizes,
+                     const FootageOptions& options) {
+  const int long_side = std::max(original.width, original.height);
+  double scale = (options.working_size == 0 || long_side <= options.working_size)
+                     ? 1.0
+                     : static_cast<double>(options.working_size) / long_side;
+  // The smaller frames are where a small subject's detail is lost.
+  const double smaller = smaller_frames_size(subject_sizes);
+  if (options.subject_size > 0 && smaller > 0) scale = std::max(scale, options.subject_size / smaller);
+  return std::min(scale, 1.0);
 }
 
 Footage load_footage(const FootageOptions& options, const Progress& progress) {
@@ -245,11 +269,12 @@ Footage load_footage(const FootageOptions& options, const Progress& progress) {
   }
   progress.check();
 
-  // Working resolution: the long side at most working_size, never upscaled.
-  const int long_side = std::max(out.original_size.width, out.original_size.height);
-  out.scale = (options.working_size == 0 || long_side <= options.working_size)
-                  ? 1.0
-                  : static_cast<double>(options.working_size) / long_side;
+  std::vector<double> subject_sizes(masks.size());
+  for (size_t i = 0; i < masks.size(); ++i) subject_sizes[i] = std::sqrt(cv::countNonZero(masks[i]));
+  out.scale = working_scale(out.original_size, subject_sizes, options);
+  FootageOptions as_asked = options;
+  as_asked.subject_size = 0;
+  const bool raised = out.scale > working_scale(out.original_size, subject_sizes, as_asked);
   out.working_size = cv::Size(
       std::max(1, static_cast<int>(std::lround(out.original_size.width * out.scale))),
       std::max(1, static_cast<int>(std::lround(out.original_size.height * out.scale))));
@@ -282,7 +307,12 @@ Footage load_footage(const FootageOptions& options, const Progress& progress) {
       throw InputError("the mask " + mask_names[i] + " (frame " + std::to_string(i) +
                        ") is empty: every frame needs the subject in its mask");
   }
-  progress.report("preprocess", 1, "read " + std::to_string(T) + " frames");
+  progress.report("preprocess", 1,
+                  "read " + std::to_string(T) + " frames" +
+                      (raised ? " at " + size_text(out.working_size) + ", raised from " +
+                                    std::to_string(options.working_size) + " as the subject is under " +
+                                    std::to_string(options.subject_size) + " pixels across"
+                              : std::string()));
   return out;
 }
 

@@ -23,6 +23,12 @@ struct FootageOptions {
   std::string masks;
   // Long side of the working resolution in pixels; 0 keeps the original size.
   int working_size = 480;
+  // Where the subject is small in the frame, the working resolution rises above working_size
+  // (never above the original) until the subject measures at least this many working pixels
+  // across (the square root of its mask's area) in nine frames of ten; 0 turns the rise off.
+  // The pipeline's settings in pixels are tuned at 480 on subjects 58-141 pixels across in
+  // their smaller frames; a dog that runs off into the distance (DAVIS libby) is 41.
+  int subject_size = 55;
   // Frame rate of a frame folder (a video's own rate wins when this is unset).
   std::optional<double> fps;
 
@@ -41,6 +47,17 @@ struct Footage {
 
   int num_frames() const { return static_cast<int>(frames.size()); }
 };
+
+// The subject's size in its smaller frames, as FootageOptions::subject_size measures it: the
+// tenth percentile of sizes[t] (pixels across per frame, frames of 0 left out; 0 when all are).
+double smaller_frames_size(std::vector<double> sizes);
+
+// The working scale (working = original * scale) of frames of `original` size whose subject
+// measures subject_sizes[t] original pixels across in frame t (the square root of its mask's
+// area; frames of 0 are left out): working_size's, raised as FootageOptions::subject_size
+// says, and at most 1 (never upscaled).
+double working_scale(cv::Size original, const std::vector<double>& subject_sizes,
+                     const FootageOptions& options);
 
 // Reads frames and masks, pairs them by order, cleans each mask (specks dropped,
 // holes filled) and resizes both to the working resolution.

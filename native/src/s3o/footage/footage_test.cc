@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -16,11 +17,13 @@ namespace fs = std::filesystem;
 namespace s3o {
 namespace {
 
+// The working size exactly as given: the test discs are small enough to raise it otherwise.
 FootageOptions clip_options(const testing::TempDir& dir, int working_size = 0) {
   FootageOptions o;
   o.footage = dir / "clip/frames";
   o.masks = dir / "clip/masks";
   o.working_size = working_size;
+  o.subject_size = 0;
   return o;
 }
 
@@ -63,6 +66,56 @@ TEST(Footage, NeverUpscalesAndKeepsTheOriginalWhenAsked) {
   testing::write_moving_disc(dir / "clip", 2, cv::Size(200, 100));
   EXPECT_EQ(load_footage(clip_options(dir, 480)).working_size, cv::Size(200, 100));
   EXPECT_EQ(load_footage(clip_options(dir, 0)).scale, 1.0);
+}
+
+TEST(Footage, ASmallSubjectRaisesTheWorkingScaleUpToTheOriginal) {
+  FootageOptions o;
+  o.working_size = 480;
+  o.subject_size = 55;
+  const cv::Size frame(960, 540);  // 480 is half the original
+  // A subject 200 pixels across in every frame is 100 at half size: the scale stays 0.5.
+  EXPECT_DOUBLE_EQ(working_scale(frame, std::vector<double>(20, 200.0), o), 0.5);
+  // 80 pixels across is 40 at half size: the scale rises to 55 / 80.
+  EXPECT_DOUBLE_EQ(working_scale(frame, std::vector<double>(20, 80.0), o), 55.0 / 80);
+  // The size that counts is that of the smaller frames, one in ten: a clip whose subject is
+  // 200 across but 80 in 2 of its 20 frames rises, and one that is 80 in 1 frame does not.
+  std::vector<double> sizes(20, 200.0);
+  sizes[3] = 80;
+  EXPECT_DOUBLE_EQ(working_scale(frame, sizes, o), 0.5);
+  sizes[11] = 80;
+  EXPECT_DOUBLE_EQ(working_scale(frame, sizes, o), 55.0 / 80);
+  // Never above the original size; frames of no subject do not count; 0 turns the rise off.
+  EXPECT_DOUBLE_EQ(working_scale(frame, std::vector<double>(20, 30.0), o), 1.0);
+  EXPECT_DOUBLE_EQ(working_scale(frame, {0, 0, 0, 200, 200}, o), 0.5);
+  o.subject_size = 0;
+  EXPECT_DOUBLE_EQ(working_scale(frame, std::vector<double>(20, 30.0), o), 0.5);
+  o.working_size = 0;
+  EXPECT_DOUBLE_EQ(working_scale(frame, std::vector<double>(20, 30.0), o), 1.0);
+  // The smaller frames' size is the tenth percentile, frames of no subject left out.
+  std::vector<double> ramp;
+  for (int i = 1; i <= 21; ++i) ramp.push_back(i);
+  EXPECT_DOUBLE_EQ(smaller_frames_size(ramp), 3.0);
+  ramp.insert(ramp.begin(), 5, 0.0);
+  EXPECT_DOUBLE_EQ(smaller_frames_size(ramp), 3.0);
+  EXPECT_DOUBLE_EQ(smaller_frames_size({0, 0}), 0.0);
+}
+
+TEST(Footage, ReadsASmallSubjectAtAHigherResolution) {
+  testing::TempDir dir;
+  // A disc of radius 45 is 45 sqrt(pi) = 79.8 pixels across in a 320x180 frame, so 39.9 at
+  // the working size 160 asked for: a subject size of 60 raises that to 320 * 60 / 79.8.
+  testing::write_moving_disc(dir / "clip", 5, cv::Size(320, 180));
+  FootageOptions o = clip_options(dir, 160);
+  o.subject_size = 60;
+  std::string said;
+  Footage f = load_footage(o, Progress([&](const std::string&, double, const std::string& m) { said = m; },
+                                       std::make_shared<CancelToken>()));
+  EXPECT_NEAR(f.working_size.width, 320 * 60 / (45 * std::sqrt(M_PI)), 1.0);
+  // The last report says the resolution was raised, and why.
+  EXPECT_NE(said.find("raised from 160 as the subject is under 60 pixels across"), std::string::npos) << said;
+  EXPECT_DOUBLE_EQ(f.scale, static_cast<double>(f.working_size.width) / 320);
+  EXPECT_EQ(f.masks[0].size(), f.working_size);
+  EXPECT_NEAR(std::sqrt(cv::countNonZero(f.masks[0])), 60, 1.5);
 }
 
 TEST(Footage, ReadsAVideoAndItsFrameRate) {
@@ -174,6 +227,9 @@ TEST(Footage, BadInputsGiveOneClearSentence) {
   FootageOptions bad = o;
   bad.working_size = 10;
   expect_input_error([&] { load_footage(bad); }, "working size");
+  bad = o;
+  bad.subject_size = -1;
+  expect_input_error([&] { load_footage(bad); }, "subject size");
 }
 
 TEST(Footage, FingerprintFollowsContentNotTime) {

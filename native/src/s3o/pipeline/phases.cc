@@ -99,6 +99,7 @@ std::string silhouette_loss_name(const LossOptions& l) {
 json coarse_settings(const PhaseOptions& o) {
   const PreprocessOptions& p = o.preprocess;
   return {{"working_size", p.footage.working_size},
+          {"subject_size", p.footage.subject_size},
           {"fps", p.footage.fps ? json(*p.footage.fps) : json(nullptr)},
           {"flow", p.flow.method},
           {"dis_preset", p.flow.dis_preset},

@@ -60,6 +60,7 @@ std::vector<cv::Mat> read_stack(const std::string& path, const std::string& dtyp
 std::string cache_key(const PreprocessOptions& o) {
   json settings = {{"format", kCacheFormat},
                    {"working_size", o.footage.working_size},
+                   {"subject_size", o.footage.subject_size},
                    {"fps", o.footage.fps ? json(*o.footage.fps) : json(nullptr)},
                    {"flow", o.flow.method},
                    {"dis_preset", o.flow.dis_preset},
