@@ -5,22 +5,16 @@
 
 #include <gtest/gtest.h>
 
+#include "s3o/core/testing.h"
+
 namespace s3o {
 namespace {
 
-struct Line {
-  std::string phase;
-  double fraction;
-  std::string message;
-};
-
-Progress recording(std::vector<Line>* lines, std::shared_ptr<CancelToken> token = nullptr) {
-  return Progress([lines](const std::string& p, double f, const std::string& m) { lines->push_back({p, f, m}); },
-                  std::move(token));
-}
+using testing::recording;
+using testing::Report;
 
 TEST(Progress, ASubStepMapsItsFractionOntoItsShare) {
-  std::vector<Line> lines;
+  std::vector<Report> lines;
   const Progress p = recording(&lines);
   p.sub(0.5, 0.75).report("fine", 0.5, "half way");
   p.sub(0.5, 0.75).sub(0, 0.5).report("fine", 1, "nested");
@@ -42,7 +36,7 @@ TEST(Progress, ASubStepMapsItsFractionOntoItsShare) {
 }
 
 TEST(Progress, APrefixedViewNamesItsRunAndKeepsTheRest) {
-  std::vector<Line> lines;
+  std::vector<Report> lines;
   auto token = std::make_shared<CancelToken>();
   const Progress p = recording(&lines, token);
   const Progress second = p.sub(0.5, 1).prefixed("lift 2 of 2: ");

@@ -4,13 +4,30 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "s3o/core/progress.h"
+
 namespace s3o::testing {
+
+// One progress report, as a recording Progress keeps it.
+struct Report {
+  std::string phase;
+  double fraction;
+  std::string message;
+};
+
+// A Progress that appends every report to `out`.
+inline Progress recording(std::vector<Report>* out, std::shared_ptr<CancelToken> token = nullptr) {
+  return Progress([out](const std::string& p, double f, const std::string& m) { out->push_back({p, f, m}); },
+                  std::move(token));
+}
 
 // A fresh temporary folder removed when the object goes away.
 class TempDir {

@@ -2,7 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
-#include <memory>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -107,11 +107,12 @@ TEST(Footage, ReadsASmallSubjectAtAHigherResolution) {
   testing::write_moving_disc(dir / "clip", 5, cv::Size(320, 180));
   FootageOptions o = clip_options(dir, 160);
   o.subject_size = 60;
-  std::string said;
-  Footage f = load_footage(o, Progress([&](const std::string&, double, const std::string& m) { said = m; },
-                                       std::make_shared<CancelToken>()));
+  std::vector<testing::Report> reports;
+  Footage f = load_footage(o, testing::recording(&reports));
   EXPECT_NEAR(f.working_size.width, 320 * 60 / (45 * std::sqrt(M_PI)), 1.0);
   // The last report says the resolution was raised, and why.
+  ASSERT_FALSE(reports.empty());
+  const std::string& said = reports.back().message;
   EXPECT_NE(said.find("raised from 160 as the subject is under 60 pixels across"), std::string::npos) << said;
   EXPECT_DOUBLE_EQ(f.scale, static_cast<double>(f.working_size.width) / 320);
   EXPECT_EQ(f.masks[0].size(), f.working_size);

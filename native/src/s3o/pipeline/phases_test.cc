@@ -129,17 +129,6 @@ TEST(Phases, ABadLiftMarginIsNamed) {
   }
 }
 
-struct Report {
-  std::string phase;
-  double fraction;
-  std::string message;
-};
-
-Progress recorder(std::vector<Report>* out) {
-  return Progress([out](const std::string& phase, double f, const std::string& m) { out->push_back({phase, f, m}); },
-                  nullptr);
-}
-
 // A quadruped with thin legs walking right: its pairs as found have a far leg first, so
 // the image cues order them otherwise (coarse/lift_test.cc), and there are two lifts.
 void write_thin_legged_walk(const std::string& folder, int frames) {
@@ -177,8 +166,8 @@ PhaseOptions walk_options(const testing::TempDir& dir, const std::string& out) {
 TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   testing::TempDir dir;
   write_thin_legged_walk(dir / "clip", 4);
-  std::vector<Report> reports;
-  const PhaseResult both = run_fine(walk_options(dir, "both"), recorder(&reports));
+  std::vector<testing::Report> reports;
+  const PhaseResult both = run_fine(walk_options(dir, "both"), testing::recording(&reports));
   const nlohmann::json& lifts = both.summary["lifts"];
   ASSERT_EQ(lifts.size(), 2u) << both.summary.dump();
   EXPECT_EQ(lifts[0]["near_legs_by_image"], false);  // the lift asked for first
@@ -199,10 +188,10 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   // The messages say which lift reports: the second lift's coarse model, and both fits,
   // the first lift's fit before the second's, with the fine phase's bar never going back.
   const std::string first = "lift 1 of 2 (legs as found): ", second = "lift 2 of 2 (near legs by the image): ";
-  auto starts = [](const Report& r, const std::string& p) { return r.message.rfind(p, 0) == 0; };
+  auto starts = [](const testing::Report& r, const std::string& p) { return r.message.rfind(p, 0) == 0; };
   int second_coarse = 0, first_fine = 0, second_fine = 0;
   double last = 0;
-  for (const Report& r : reports) {
+  for (const testing::Report& r : reports) {
     if (r.phase == "coarse") {
       EXPECT_FALSE(starts(r, first)) << r.message;
       second_coarse += starts(r, second);
@@ -234,9 +223,9 @@ TEST(Phases, TheFinePhaseKeepsTheLiftThatAgreesBetter) {
   o.lift_hypotheses = false;
   o.coarse.lift.near_by_image = true;
   reports.clear();
-  const PhaseResult one = run_fine(o, recorder(&reports));
+  const PhaseResult one = run_fine(o, testing::recording(&reports));
   ASSERT_EQ(one.summary["lifts"].size(), 1u);
-  for (const Report& r : reports) EXPECT_EQ(r.message.rfind("lift ", 0), std::string::npos) << r.message;
+  for (const testing::Report& r : reports) EXPECT_EQ(r.message.rfind("lift ", 0), std::string::npos) << r.message;
   EXPECT_FALSE(reports.empty());
   EXPECT_EQ(one.summary["lifts"][0]["near_legs_by_image"], true);
   EXPECT_EQ(one.summary["lifts"][0]["kept"], true);
