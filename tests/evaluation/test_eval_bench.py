@@ -67,6 +67,10 @@ from s3o_eval.synthetic import write_bundle
 V, F = scenes.plate_sequence({offsets})
 write_bundle(args["--out"], V, F, scenes.K, extra={{"phases": {{"preprocess_s": 0.5, "fine_s": 1.5}}}})
 print("bundle: " + args["--out"])
+if sys.argv[1] == "coarse":  # the coarse phase's summary: the frame moves above a working size of 600
+    size = int(args.get("--working-size", 480))
+    print(json.dumps({{"canonical_frame": 0 if size < 600 else 3, "canonical_reason": f"chosen at {{size}}"}}))
+    sys.exit(0)
 chosen = int(sys.argv[sys.argv.index("--canonical-frame") + 1]) if "--canonical-frame" in sys.argv else 1
 coarse = {{"canonical_frame": chosen, "canonical_candidates": [0, 1, 3], "endpoints": 5 + chosen,
           "symmetric_pairs": 2}}
@@ -243,6 +247,24 @@ def test_canonical_lifts_every_side_view_candidate_from_both_masks(tmp_path):
     summary = [r for r in rows if len(r) == 5]
     assert summary == [["dog", "given masks", "0, 1, 3", "100.0", "100.0 – 100.0"],
                        ["dog", "our masks (box)", "0, 1, 3", "100.0", "100.0 – 100.0"]]
+
+
+def test_canonical_sizes_runs_the_coarse_phase_at_each_working_size(tmp_path):
+    _, text, col = bench_on_a_plate(tmp_path, "canonical-sizes")
+    assert "<!-- bench:canonical-sizes -->" in text
+    runs = tmp_path / "cache" / "runs"
+    for size in (400, 480, 560, 640, 720):
+        log = (runs / f"plate-canonical-{size}" / "coarse.log").read_text()
+        assert log.startswith("coarse ") and f"--working-size {size} " in log
+    assert [col[f"frame at {s}"] for s in (400, 480, 560, 640, 720)] == ["0", "0", "0", "3", "3"]
+    assert col["frames apart"] == "3" and col["status"] == "ok"
+    # the default size's reason is given, and the others' only where their frame lies farther off
+    assert "- plate at 480: chosen at 480" in text and "- plate at 640: chosen at 640" in text
+    assert "- plate at 400:" not in text and "- plate at 560:" not in text
+    from s3o_bench.sections import canonical_sizes
+    assert canonical_sizes.spread([3, 3, 3]) == "0"
+    assert canonical_sizes.spread([31, 29, 34]) == "5"
+    assert canonical_sizes.spread([3, None, 3]) == "—"
 
 
 def test_canonical_runs_a_clip_without_a_box_from_its_given_masks_only(tmp_path):

@@ -14,6 +14,8 @@ void CanonicalFrameOptions::Check() const {
           "canonical.ratio_tolerance must be at least 0 and below 1");
   require(std::isfinite(smoothing) && smoothing >= 0 && smoothing <= 1000,
           "canonical.smoothing must be between 0 and 1000 frames");
+  require(std::isfinite(peak_tolerance) && peak_tolerance >= 0 && peak_tolerance < 1,
+          "canonical.peak_tolerance must be at least 0 and below 1");
   require(max_endpoints >= 0 && max_endpoints <= 1000,
           "canonical.max_endpoints must be between 0 and 1000");
 }
@@ -53,13 +55,26 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
   }
   // The side view is near the peak of the smoothed ratio: the candidates are the frames
   // within `smoothing` frames of it whose own ratio is close to the best there (each
-  // frame's own skeleton is what gets lifted, so its own ratio and quality decide).
+  // frame's own skeleton is what gets lifted, so its own ratio and quality decide). Other
+  // local peaks within peak_tolerance of the highest count as well.
   int peak = pool.front();
   for (int t : pool)
     if (choice.smoothed[t] > choice.smoothed[peak]) peak = t;
+  const int P = static_cast<int>(pool.size());
+  for (int i = 0; i < P; ++i) {
+    const double s = choice.smoothed[pool[i]];
+    const bool local = (i == 0 || s >= choice.smoothed[pool[i - 1]]) &&
+                       (i == P - 1 || s > choice.smoothed[pool[i + 1]]);  // a plateau's last frame
+    if (pool[i] == peak ||
+        (options.smoothing > 0 && local && s >= (1 - options.peak_tolerance) * choice.smoothed[peak]))
+      choice.peaks.push_back(pool[i]);
+  }
   std::vector<int> window;
-  for (int t : pool)
-    if (options.smoothing <= 0 || std::abs(t - peak) <= options.smoothing) window.push_back(t);
+  for (int t : pool) {
+    bool near = options.smoothing <= 0;
+    for (int p : choice.peaks) near = near || std::abs(t - p) <= options.smoothing;
+    if (near) window.push_back(t);
+  }
   double best_ratio = 0;
   for (int t : window) best_ratio = std::max(best_ratio, choice.ratios[t]);
   for (int t : window)
@@ -79,13 +94,14 @@ CanonicalFrameChoice choose_canonical_frame(const std::vector<Skeleton2D>& skele
     return choice;
   }
   choice.frame = chosen;
-  char text[256];
-  std::snprintf(text, sizeof text,
-                "frame %d: extent ratio %.2f (best %.2f), %d endpoints, among %d side views near frame %d%s",
+  std::string peaks_text = choice.peaks.size() == 1 ? "frame " : "frames ";
+  for (size_t i = 0; i < choice.peaks.size(); ++i)
+    peaks_text += (i == 0 ? "" : i + 1 == choice.peaks.size() ? " and " : ", ") + std::to_string(choice.peaks[i]);
+  char text[160];
+  std::snprintf(text, sizeof text, "frame %d: extent ratio %.2f (best %.2f), %d endpoints, among %d side views near ",
                 chosen, choice.ratios[chosen], best_ratio, skeletons[chosen].num_endpoints(),
-                static_cast<int>(choice.candidates.size()), peak,
-                all_border ? " (every frame touches the border)" : "");
-  choice.reason = text;
+                static_cast<int>(choice.candidates.size()));
+  choice.reason = text + peaks_text + (all_border ? " (every frame touches the border)" : "");
   return choice;
 }
 

@@ -4,7 +4,8 @@
 // quality of their skeleton. The ratio is smoothed over time first: the stride swings a
 // frame's ratio by more than a turn of 15 degrees does (cos 15 = 0.97), while the view
 // turns slowly, so the peak of the smoothed ratio is nearer the true side view; the frames
-// near that peak then compete by their own ratio and skeleton. When the chosen frame's
+// near that peak (or near each of two or more peaks of about the same height) then compete
+// by their own ratio and skeleton. When the chosen frame's
 // lift pairs no limbs, the candidate whose lift pairs the most is lifted instead
 // (most_paired_frame; the lifting itself is in coarse/coarse_shape.cc).
 #pragma once
@@ -26,6 +27,12 @@ struct CanonicalFrameOptions {
   // (about a third of a stride at 24 fps); the candidates are the frames within this many
   // of the smoothed peak. 0: every frame, by its own ratio, as the paper does.
   double smoothing = 6;
+  // A clip may show two side views (a horse before and during its jump). Where the
+  // smoothed ratio peaks more than once within this fraction of its highest, which peak is
+  // the higher is noise: horsejump-high's approach and jump trade places with the working
+  // size (docs/BENCHMARKS.md, canonical-sizes). The frames near every such peak then compete,
+  // so that the skeletons, not the noise, decide.
+  double peak_tolerance = 0.02;
   // A skeleton's quality counts its endpoints up to this many (four legs, head and tail),
   // since more visible limbs make a better start, while more than a quadruped's six are
   // ears, a rider or noise rather than information.
@@ -53,6 +60,7 @@ struct CanonicalFrameChoice {
   int frame = -1;
   std::vector<double> ratios;  // T: extent ratio of each frame's skeleton
   std::vector<double> smoothed;  // T: the ratios smoothed over time (over the frames considered)
+  std::vector<int> peaks;        // the peaks of `smoothed` the candidates are near, in frame order
   std::vector<int> candidates;  // the frames that were close enough to the best ratio (also
                                 // when the user chose the frame: the side views one may try)
   std::string reason;          // one sentence for the log

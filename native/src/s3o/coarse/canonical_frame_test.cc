@@ -54,16 +54,29 @@ TEST(CanonicalFrame, BorderFramesAreAvoided) {
   EXPECT_GE(choose_canonical_frame({skeletons[1]}).frame, 0);
 }
 
-TEST(CanonicalFrame, QualityBreaksTies) {
-  // Same extent, but one view hides two legs behind the others: the full one wins, even
-  // though it comes later.
-  const cv::Size size(640, 400);
+// The side view of the quadruped with its far legs hidden behind the near ones (4 endpoints).
+cv::Mat far_legs_hidden(cv::Size size) {
   cv::Mat hidden = cv::Mat::zeros(size, CV_8UC1);
   for (const auto& c : testing_shapes::quadruped_parts()) {
     if (c.r == 12 && c.a.z() < 0) continue;  // far legs
     cv::line(hidden, testing_shapes::project(c.a, 0, size), testing_shapes::project(c.b, 0, size), 255,
              static_cast<int>(2 * c.r));
   }
+  return hidden;
+}
+
+// `m` stretched sideways by `factor` about its centre, as a long stride stretches a real view.
+cv::Mat stretched(const cv::Mat& m, double factor) {
+  cv::Mat wide;
+  cv::resize(m, wide, cv::Size(), factor, 1.0, cv::INTER_NEAREST);
+  return wide(cv::Rect((wide.cols - m.cols) / 2, 0, m.cols, m.rows)).clone();
+}
+
+TEST(CanonicalFrame, QualityBreaksTies) {
+  // Same extent, but one view hides two legs behind the others: the full one wins, even
+  // though it comes later.
+  const cv::Size size(640, 400);
+  const cv::Mat hidden = far_legs_hidden(size);
   std::vector<Skeleton2D> skeletons = {skeleton2d(hidden), skeleton2d(testing_shapes::quadruped(size, 0))};
   ASSERT_EQ(skeletons[0].num_endpoints(), 4);
   ASSERT_EQ(skeletons[1].num_endpoints(), 6);
@@ -84,12 +97,7 @@ TEST(CanonicalFrame, SmoothingFindsTheSideViewPastAStride) {
   for (int i = 0; i < 17; ++i) {
     const double yaw = (40 - 5 * i) * kDeg;
     cv::Mat m = testing_shapes::quadruped(size, yaw);
-    if (i == 3 || i == 13) {
-      cv::Mat wide;
-      cv::resize(m, wide, cv::Size(), 1.12, 1.0, cv::INTER_NEAREST);
-      m = wide(cv::Rect((wide.cols - size.width) / 2, 0, size.width, size.height)).clone();
-    }
-    skeletons.push_back(skeleton2d(m));
+    skeletons.push_back(skeleton2d(i == 3 || i == 13 ? stretched(m, 1.12) : m));
   }
   for (const auto& s : skeletons) ASSERT_FALSE(s.touches_border);
   ASSERT_GT(skeletons[3].extent_ratio(), skeletons[8].extent_ratio());
@@ -107,6 +115,47 @@ TEST(CanonicalFrame, SmoothingFindsTheSideViewPastAStride) {
   const int raw = choose_canonical_frame(skeletons, o).frame;
   EXPECT_TRUE(raw == 3 || raw == 13) << raw;
   o.smoothing = -1;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
+// Two side views, at the start and at the end of a clip, with a turn between them: the
+// first shows all four legs, the second hides the far ones and is stretched a little wider,
+// so its smoothed ratio peaks 1 % higher (as horsejump-high's jump peaks against its approach,
+// by a margin the working size decides).
+TEST(CanonicalFrame, PeaksOfAboutTheSameHeightAllCompete) {
+  const cv::Size size(640, 400);
+  auto clip = [&](double stretch) {
+    std::vector<Skeleton2D> skeletons;
+    for (int i = 0; i < 5; ++i) skeletons.push_back(skeleton2d(testing_shapes::quadruped(size, 0)));
+    for (int i = 0; i < 7; ++i) skeletons.push_back(skeleton2d(testing_shapes::quadruped(size, 60 * kDeg)));
+    for (int i = 0; i < 5; ++i) skeletons.push_back(skeleton2d(stretched(far_legs_hidden(size), stretch)));
+    return skeletons;
+  };
+  CanonicalFrameOptions o;
+  o.smoothing = 2;
+  const auto close = clip(1.01);
+  ASSERT_EQ(close.front().num_endpoints(), 6);
+  ASSERT_EQ(close.back().num_endpoints(), 4);
+  const CanonicalFrameChoice c = choose_canonical_frame(close, o);
+  ASSERT_GT(c.smoothed[14], c.smoothed[2]);
+  EXPECT_LT(c.smoothed[14], 1.02 * c.smoothed[2]);
+  // Both peaks count, and the view that shows every leg wins.
+  ASSERT_EQ(c.peaks.size(), 2u) << c.reason;
+  EXPECT_LE(c.peaks[0], 4);
+  EXPECT_GE(c.peaks[1], 12);
+  EXPECT_LE(c.frame, 4) << c.reason;
+  EXPECT_NE(c.reason.find(" and "), std::string::npos) << c.reason;
+  // One peak only, as before peak_tolerance: the higher peak's frames alone compete.
+  o.peak_tolerance = 0;
+  const CanonicalFrameChoice single = choose_canonical_frame(close, o);
+  EXPECT_EQ(single.peaks.size(), 1u);
+  EXPECT_GE(single.frame, 12) << single.reason;
+  // A peak 10 % lower is left out: the wider view's frames alone compete.
+  o.peak_tolerance = 0.02;
+  const CanonicalFrameChoice far = choose_canonical_frame(clip(1.1), o);
+  EXPECT_EQ(far.peaks.size(), 1u) << far.reason;
+  EXPECT_GE(far.frame, 12) << far.reason;
+  o.peak_tolerance = 1;
   EXPECT_THROW(o.Check(), InputError);
 }
 
