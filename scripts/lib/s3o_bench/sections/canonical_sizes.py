@@ -15,9 +15,7 @@ TITLE = "The canonical frame at five working sizes (issues 4 and 5)"
 ORDER = 21
 
 SIZES = [400, 480, 560, 640, 720]
-
-
-DEFAULT_SIZE = 480
+DEFAULT_SIZE = 480  # the library's working size
 NEAR = 2  # frames: neighbours this close show the same view
 
 
