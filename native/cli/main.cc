@@ -107,7 +107,8 @@ struct CommonArgs {
   std::string footage, masks, out, cache, flow = "dis", dis_preset = "medium";
   std::string box, strokes;
   int box_frame = 0;
-  int threads = 0, working_size = 480, subject_size = s3o::FootageOptions().subject_size;
+  int threads = 0, working_size = s3o::FootageOptions().working_size,
+      subject_size = s3o::FootageOptions().subject_size;
   double fps = 0;
   bool quiet = false, json_output = false;
   // Phase settings.

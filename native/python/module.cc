@@ -274,7 +274,7 @@ s3o::PhaseOptions phase_options(const std::string& footage, const std::string& m
                                     get("cache", std::string()).empty()
                                         ? std::optional<std::string>()
                                         : std::optional<std::string>(get("cache", std::string())),
-                                    get("working_size", 480),
+                                    get("working_size", s3o::FootageOptions().working_size),
                                     get("subject_size", s3o::FootageOptions().subject_size), fps,
                                     get("flow", std::string("dis")),
                                     get("dis_preset", std::string("medium")), get("threads", 0));
@@ -416,7 +416,7 @@ PYBIND11_MODULE(s3o_native, m) {
         return d;
       },
       py::arg("footage"), py::arg("masks"), py::arg("cache") = py::none(),
-      py::arg("working_size") = 480, py::arg("subject_size") = s3o::FootageOptions().subject_size,
+      py::arg("working_size") = s3o::FootageOptions().working_size, py::arg("subject_size") = s3o::FootageOptions().subject_size,
       py::arg("fps") = py::none(), py::arg("flow") = "dis",
       py::arg("dis_preset") = "medium", py::arg("threads") = 0, py::arg("progress") = py::none(),
       py::arg("cancel") = nullptr, py::arg("out") = py::none(), py::arg("arrays") = false,

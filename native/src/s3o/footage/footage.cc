@@ -165,6 +165,12 @@ std::string footage_fingerprint(const FootageOptions& options) {
   return "footage=" + files_fingerprint(options.footage) + "|masks=" + files_fingerprint(options.masks);
 }
 
+std::vector<double> subject_sizes(const std::vector<cv::Mat>& masks) {
+  std::vector<double> out(masks.size());
+  for (size_t t = 0; t < masks.size(); ++t) out[t] = std::sqrt(cv::countNonZero(masks[t]));
+  return out;
+}
+
 double smaller_frames_size(std::vector<double> sizes) {
   sizes.erase(std::remove_if(sizes.begin(), sizes.end(), [](double s) { return !(s > 0); }),
               sizes.end());
@@ -269,12 +275,11 @@ Footage load_footage(const FootageOptions& options, const Progress& progress) {
   }
   progress.check();
 
-  std::vector<double> subject_sizes(masks.size());
-  for (size_t i = 0; i < masks.size(); ++i) subject_sizes[i] = std::sqrt(cv::countNonZero(masks[i]));
-  out.scale = working_scale(out.original_size, subject_sizes, options);
+  const std::vector<double> sizes = subject_sizes(masks);
+  out.scale = working_scale(out.original_size, sizes, options);
   FootageOptions as_asked = options;
   as_asked.subject_size = 0;
-  const bool raised = out.scale > working_scale(out.original_size, subject_sizes, as_asked);
+  const bool raised = out.scale > working_scale(out.original_size, sizes, as_asked);
   out.working_size = cv::Size(
       std::max(1, static_cast<int>(std::lround(out.original_size.width * out.scale))),
       std::max(1, static_cast<int>(std::lround(out.original_size.height * out.scale))));

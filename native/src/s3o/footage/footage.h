@@ -48,6 +48,9 @@ struct Footage {
   int num_frames() const { return static_cast<int>(frames.size()); }
 };
 
+// The subject's size in each mask (T): pixels across, the square root of its area.
+std::vector<double> subject_sizes(const std::vector<cv::Mat>& masks);
+
 // The subject's size in its smaller frames, as FootageOptions::subject_size measures it: the
 // tenth percentile of sizes[t] (pixels across per frame, frames of 0 left out; 0 when all are).
 double smaller_frames_size(std::vector<double> sizes);

@@ -1,6 +1,5 @@
 #include "s3o/pipeline/report.h"
 
-#include <cmath>
 #include <filesystem>
 #include <vector>
 
@@ -22,15 +21,13 @@ json preprocess_summary(const Preprocessed& p) {
     total += cv::countNonZero(f.masks[t]);
     reliable += cv::countNonZero(f.masks[t] & p.flow.forward_valid[t]);
   }
-  std::vector<double> across(f.masks.size());
-  for (size_t t = 0; t < f.masks.size(); ++t) across[t] = std::sqrt(cv::countNonZero(f.masks[t]));
   return {{"frames", f.num_frames()},
           {"original_size", {f.original_size.width, f.original_size.height}},
           {"working_size", {f.working_size.width, f.working_size.height}},
           {"scale", f.scale},
           // The subject's size at the working resolution in its smaller frames, in pixels
           // across (what FootageOptions::subject_size is held to).
-          {"subject_pixels", smaller_frames_size(across)},
+          {"subject_pixels", smaller_frames_size(subject_sizes(f.masks))},
           {"fps", f.fps ? json(*f.fps) : json(nullptr)},
           {"cache_entry", p.cache_entry},
           {"from_cache", p.from_cache},
