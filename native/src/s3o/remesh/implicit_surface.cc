@@ -4,9 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <thread>
+#include <utility>
 #include <vector>
 
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Labeled_mesh_domain_3.h>
 #include <CGAL/Mesh_complex_3_in_triangulation_3.h>
 #include <CGAL/Mesh_criteria_3.h>
@@ -14,19 +14,19 @@
 #include <CGAL/Polygon_mesh_processing/connected_components.h>
 #include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Random.h>
-#include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
 #include <CGAL/exceptions.h>
 #include <CGAL/facets_in_complex_3_to_triangle_mesh.h>
 #include <CGAL/refine_mesh_3.h>
 
 #include "s3o/core/error.h"
+#include "s3o/remesh/surface_mesh.h"
 
 namespace s3o {
 
 namespace {
 
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Kernel = CgalKernel;
 using FT = Kernel::FT;
 using Point = Kernel::Point_3;
 using Function = std::function<FT(const Point&)>;
@@ -34,7 +34,6 @@ using Domain = CGAL::Labeled_mesh_domain_3<Kernel>;
 using Tr = CGAL::Mesh_triangulation_3<Domain, CGAL::Default, CGAL::Sequential_tag>::type;
 using C3t3 = CGAL::Mesh_complex_3_in_triangulation_3<Tr>;
 using Criteria = CGAL::Mesh_criteria_3<Tr>;
-using SurfaceMesh = CGAL::Surface_mesh<Point>;
 
 }  // namespace
 
@@ -145,20 +144,7 @@ void mesh_implicit_surface(const std::function<double(const Eigen::Vector3d&)>& 
   CGAL::Polygon_mesh_processing::keep_largest_connected_components(mesh, 1);
   if (!CGAL::Polygon_mesh_processing::is_outward_oriented(mesh))
     CGAL::Polygon_mesh_processing::reverse_face_orientations(mesh);
-  mesh.collect_garbage();
-  V.resize(mesh.number_of_vertices(), 3);
-  for (auto v : mesh.vertices()) {
-    const Point& p = mesh.point(v);
-    V.row(static_cast<int>(v.idx())) << p.x(), p.y(), p.z();
-  }
-  F.resize(mesh.number_of_faces(), 3);
-  int row = 0;
-  for (auto face : mesh.faces()) {
-    int k = 0;
-    for (auto v : CGAL::vertices_around_face(mesh.halfedge(face), mesh))
-      if (k < 3) F(row, k++) = static_cast<int>(v.idx());
-    ++row;
-  }
+  surface_mesh_to_arrays(std::move(mesh), V, F);
 }
 
 }  // namespace s3o

@@ -6,26 +6,24 @@
 #include <utility>
 #include <vector>
 
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/connected_components.h>
 #include <CGAL/Polygon_mesh_processing/measure.h>
 #include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
 #include <CGAL/Polygon_mesh_processing/remesh.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
-#include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
 #include <CGAL/exceptions.h>
 
 #include "s3o/core/error.h"
+#include "s3o/remesh/surface_mesh.h"
 
 namespace s3o {
 
 namespace {
 
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using Point = Kernel::Point_3;
-using Mesh = CGAL::Surface_mesh<Point>;
+using Point = CgalKernel::Point_3;
+using Mesh = SurfaceMesh;
 namespace PMP = CGAL::Polygon_mesh_processing;
 
 // (V, F) as a polygon soup; false when an index is out of range or a value not finite.
@@ -53,25 +51,6 @@ bool to_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Mesh& mesh) {
   if (!PMP::is_polygon_soup_a_polygon_mesh(polygons)) return false;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, mesh);
   return true;
-}
-
-void from_mesh(Mesh mesh, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
-  mesh.collect_garbage();
-  V.resize(mesh.number_of_vertices(), 3);
-  for (auto v : mesh.vertices()) {
-    const Point& p = mesh.point(v);
-    V.row(static_cast<int>(v.idx())) << p.x(), p.y(), p.z();
-  }
-  F.resize(mesh.number_of_faces(), 3);
-  int row = 0;
-  for (auto f : mesh.faces()) {
-    int k = 0;
-    for (auto v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
-      if (k < 3) F(row, k) = static_cast<int>(v.idx());
-      ++k;
-    }
-    ++row;
-  }
 }
 
 }  // namespace
@@ -137,7 +116,7 @@ void remesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int target_verti
       L *= options.fold_shrink;
     }
   }
-  from_mesh(best, V_out, F_out);
+  surface_mesh_to_arrays(std::move(best), V_out, F_out);
 }
 
 MeshReport inspect_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, bool check_self_intersections) {
