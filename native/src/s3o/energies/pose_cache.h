@@ -13,7 +13,6 @@
 #pragma once
 
 #include <array>
-#include <map>
 #include <memory>
 #include <vector>
 
@@ -70,18 +69,8 @@ class CachedPosedCost final : public ceres::CostFunction {
                   std::vector<double*>* blocks)
       : term_(term), cache_(std::move(cache)) {
     if (!cache_) throw InputError("a cached residual needs its pose cache");
-    std::map<double*, int> index;
-    auto slot = [&](double* p, int size) {
-      if (p == nullptr) throw InputError("a residual's parameter block is missing");
-      auto it = index.find(p);
-      if (it != index.end()) return it->second;
-      const int k = static_cast<int>(blocks->size());
-      index[p] = k;
-      blocks->push_back(p);
-      mutable_parameter_block_sizes()->push_back(size);
-      return k;
-    };
-    if (Term::kUsesFocal) focal_slot_ = slot(focal, 1);
+    ParameterSlots slots(blocks, mutable_parameter_block_sizes());
+    if (Term::kUsesFocal) focal_slot_ = slots.slot(focal, 1);
     for (int k = 0; k < Term::kNumPoints; ++k) {
       const CachedPoint& p = points[k];
       if (p.posing == nullptr) throw InputError("a residual's point has no posing");
@@ -90,9 +79,9 @@ class CachedPosedCost final : public ceres::CostFunction {
       frame_[k] = p.frame;
       posing_[k] = p.posing;
       FramePose& pose = cache_->pose(p.frame);
-      translation_slot_[k] = slot(pose.translation_block(), 3);
-      for (int b : p.posing->bones()) rotation_slots_[k].push_back(slot(pose.rotation_block(b), 3));
-      vertex_slot_[k] = slot(p.vertex, 3);
+      translation_slot_[k] = slots.slot(pose.translation_block(), 3);
+      for (int b : p.posing->bones()) rotation_slots_[k].push_back(slots.slot(pose.rotation_block(b), 3));
+      vertex_slot_[k] = slots.slot(p.vertex, 3);
     }
     set_num_residuals(Term::kNumResiduals);
   }

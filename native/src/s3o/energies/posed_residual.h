@@ -26,7 +26,6 @@
 #pragma once
 
 #include <array>
-#include <map>
 #include <vector>
 
 #include <ceres/dynamic_autodiff_cost_function.h>
@@ -56,25 +55,15 @@ class PosedTermFunctor {
   PosedTermFunctor(const Term& term, const std::array<PosedPoint, Term::kNumPoints>& points,
                    double* focal, std::vector<double*>* blocks, std::vector<int>* sizes)
       : term_(term) {
-    std::map<double*, int> index;
-    auto slot = [&](double* p, int size) {
-      if (p == nullptr) throw InputError("a residual's parameter block is missing");
-      auto it = index.find(p);
-      if (it != index.end()) return it->second;
-      const int k = static_cast<int>(blocks->size());
-      index[p] = k;
-      blocks->push_back(p);
-      sizes->push_back(size);
-      return k;
-    };
-    if (Term::kUsesFocal) focal_slot_ = slot(focal, 1);
+    ParameterSlots slots(blocks, sizes);
+    if (Term::kUsesFocal) focal_slot_ = slots.slot(focal, 1);
     for (int k = 0; k < Term::kNumPoints; ++k) {
       const PosedPoint& p = points[k];
       if (p.posing == nullptr) throw InputError("a residual's point has no posing");
       posing_[k] = p.posing;
-      translation_slot_[k] = slot(p.translation, 3);
-      for (int b : p.posing->bones()) rotation_slots_[k].push_back(slot(p.rotations + 3 * b, 3));
-      vertex_slot_[k] = slot(p.vertex, 3);
+      translation_slot_[k] = slots.slot(p.translation, 3);
+      for (int b : p.posing->bones()) rotation_slots_[k].push_back(slots.slot(p.rotations + 3 * b, 3));
+      vertex_slot_[k] = slots.slot(p.vertex, 3);
     }
   }
 
