@@ -83,6 +83,7 @@ FineOptions effective_fine(const PhaseOptions& options) {
     fine.tracking.energy.silhouette_loss = options.box_mask_silhouette_loss;
     fine.energy.outside *= options.box_mask_outside;
     fine.tracking.energy.outside *= options.box_mask_outside;
+    if (!options.box_mask_retrieval) fine.tracking.retrieval.candidates = 0;
   }
   return fine;
 }
@@ -127,7 +128,10 @@ json phase_settings(const PhaseOptions& o) {
   s["laplacian"] = o.fine.energy.laplacian;
   s["upsample_epoch"] = o.upsample_epoch;
   s["aim_leaves"] = o.learn_skeleton && o.skeleton_update.aim_leaves;
-  if (o.masks_from_box) s["box_mask_outside"] = o.box_mask_outside;
+  if (o.masks_from_box) {
+    s["box_mask_outside"] = o.box_mask_outside;
+    s["box_mask_retrieval"] = o.box_mask_retrieval;
+  }
   s["lift_hypotheses"] = o.lift_hypotheses;
   if (o.lift_hypotheses) s["lift_margin"] = o.lift_margin;
   return s;

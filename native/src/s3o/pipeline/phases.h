@@ -55,6 +55,13 @@ struct PhaseOptions {
   // 2200 vertices: PCK-T 69.9 / 68.6 / 62.9 at 1, 71.2 / 71.5 / 64.4 at 0.5
   // (docs/BENCHMARKS.md, segmentation section). Between 0 and 1.
   double box_mask_outside = 0.5;
+  // With masks made from a box, the fine phase's tracking retrieves poses (fine/tracking.h,
+  // RetrievalOptions) only when this is set. A poorly fitted frame is often one whose mask
+  // lost a part, and a pose of another frame that fits the part-less silhouette better
+  // takes the correspondence with it: dog end to end from a box at 2000 vertices, PCK-T
+  // 71.9 without retrieval, 66.2 with it (8 frames took a retrieved pose;
+  // docs/BENCHMARKS.md, segmentation section). Given masks keep it.
+  bool box_mask_retrieval = false;
   // Which leg of each mirrored pair is nearer the camera is a guess the canonical frame's
   // silhouette cannot settle (coarse/lift.h, near_by_image; LASR keeps the best of 16
   // cameras for the same reason). With lift_hypotheses, when the image cues order some

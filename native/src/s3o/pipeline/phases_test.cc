@@ -66,6 +66,11 @@ TEST(Phases, MasksFromABoxUseTheirLossInEveryFit) {
   EXPECT_DOUBLE_EQ(effective_coarse_fit(o).energy.outside, o.coarse_fit.energy.outside);
   EXPECT_EQ(fine.energy.flow_loss.type, o.fine.energy.flow_loss.type);
   EXPECT_DOUBLE_EQ(fine.energy.coverage, o.fine.energy.coverage);
+  // The tracking retrieves no poses from such masks, unless asked to.
+  EXPECT_GT(o.fine.tracking.retrieval.candidates, 0);
+  EXPECT_EQ(fine.tracking.retrieval.candidates, 0);
+  o.box_mask_retrieval = true;
+  EXPECT_EQ(effective_fine(o).tracking.retrieval.candidates, o.fine.tracking.retrieval.candidates);
 }
 
 TEST(Phases, GivenMasksKeepTheOutsideWeight) {
@@ -73,6 +78,7 @@ TEST(Phases, GivenMasksKeepTheOutsideWeight) {
   const FineOptions fine = effective_fine(o);
   EXPECT_DOUBLE_EQ(fine.energy.outside, o.fine.energy.outside);
   EXPECT_DOUBLE_EQ(fine.tracking.energy.outside, o.fine.tracking.energy.outside);
+  EXPECT_EQ(fine.tracking.retrieval.candidates, o.fine.tracking.retrieval.candidates);
 }
 
 TEST(Phases, TheMaskSourceIsPartOfTheSettings) {
@@ -86,7 +92,12 @@ TEST(Phases, TheMaskSourceIsPartOfTheSettings) {
   EXPECT_NE(given["silhouette_loss"], box["silhouette_loss"]);
   // The outside factor keys the box runs' results, and only theirs.
   EXPECT_FALSE(given.contains("box_mask_outside"));
+  EXPECT_FALSE(given.contains("box_mask_retrieval"));
+  EXPECT_EQ(box["box_mask_retrieval"], false);
   o.box_mask_outside = 0.25;
+  EXPECT_NE(phase_settings(o), box);
+  o.box_mask_outside = 0.5;
+  o.box_mask_retrieval = true;
   EXPECT_NE(phase_settings(o), box);
 }
 
