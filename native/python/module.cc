@@ -416,7 +416,8 @@ PYBIND11_MODULE(s3o_native, m) {
         return d;
       },
       py::arg("footage"), py::arg("masks"), py::arg("cache") = py::none(),
-      py::arg("working_size") = s3o::FootageOptions().working_size, py::arg("subject_size") = s3o::FootageOptions().subject_size,
+      py::arg("working_size") = s3o::FootageOptions().working_size,
+      py::arg("subject_size") = s3o::FootageOptions().subject_size,
       py::arg("fps") = py::none(), py::arg("flow") = "dis",
       py::arg("dis_preset") = "medium", py::arg("threads") = 0, py::arg("progress") = py::none(),
       py::arg("cancel") = nullptr, py::arg("out") = py::none(), py::arg("arrays") = false,

@@ -21,7 +21,8 @@ namespace s3o {
 // `sizes`) the first time. Throws InputError for a missing (null) block.
 class ParameterSlots {
  public:
-  ParameterSlots(std::vector<double*>* blocks, std::vector<int32_t>* sizes) : blocks_(blocks), sizes_(sizes) {}
+  ParameterSlots(std::vector<double*>* blocks, std::vector<int32_t>* sizes)
+      : blocks_(blocks), sizes_(sizes) {}
   int slot(double* p, int size) {
     if (p == nullptr) throw InputError("a residual's parameter block is missing");
     auto it = index_.find(p);
